@@ -1,0 +1,224 @@
+"""Single-track vehicle in curvilinear coordinates (paper eq:GA_model), RK4 integration.
+
+| symbol   | meaning                                            | unit  | paper label  |
+|----------|----------------------------------------------------|-------|--------------|
+| x        | state [s, y, psi, V_x, V_y, omega, delta, tau]     | SI    | eq:GA_model2 |
+| u        | input [d(delta)/dt, d(tau)/dt]                     | SI    | eq:GA_model2 |
+| theta_c  | road heading at s                                  | rad   | eq:CHS_2     |
+| kappa    | road curvature theta'_cs at s                      | 1/m   | eq:CHS_2     |
+| F_fc/rc  | front/rear lateral tyre force (one tyre)           | N     | eq:GA_model3 |
+| F_rl     | rear longitudinal force, tau / R_r (one tyre)      | N     | eq:GA_model  |
+| F_aero   | c_aero V_x |V_x|                                   | N     | eq:GA_model  |
+
+Where we add to the paper (each only matters where the paper's model is undefined):
+
+* ``s_dot`` divides by ``max(1 - kappa y, 0.1)``: the curvilinear frame is singular at the
+  centre of curvature, which a wild planner rollout can reach.
+* Brake torque fades linearly to zero below ``V_BRAKE_FADE``: brakes stop a car, they do not
+  drive it backwards, as ``F_rl = tau / R_r`` would at rest.
+* delta and tau are actuator states: their rates are zero when pushing past the bounds, and
+  each step ends by clipping them to the bounds (actuator saturation, not a wrap).
+* ``integrate`` sub-divides a step when the lateral tyre dynamics (time constant about
+  ``M (V_x + eps) / (4 B C D)``) would make explicit RK4 unstable; see ``n_stable_substeps``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ga_drive_env.kernels.chs import heading_curvature
+from ga_drive_env.kernels.tire import lateral_force, slip_angles
+from ga_drive_env.state import (
+    IU_DDELTA,
+    IU_DTAU,
+    IX_DELTA,
+    IX_OMEGA,
+    IX_PSI,
+    IX_S,
+    IX_TAU,
+    IX_VX,
+    IX_VY,
+    IX_Y,
+    NX,
+)
+
+V_BRAKE_FADE = 0.5
+"""Below this speed brake torque fades linearly to zero [m/s]."""
+MIN_FRAME_SCALE = 0.1
+"""Lower guard on 1 - kappa * y in s_dot [-]."""
+RK4_STABLE_STEP = 2.5
+"""Largest |lambda| dt kept for explicit RK4 (its real-axis limit is 2.785) [-]."""
+
+
+@njit(cache=True)
+def derivatives(x, u, theta_c, kappa, p, out):
+    """Write dx/dt of eq:GA_model into ``out`` (NX,).
+
+    Args:
+        x: (NX,) state, layout of :mod:`ga_drive_env.state`.
+        u: (NU,) input [rad/s, N m/s].
+        theta_c: road heading at ``x[IX_S]`` [rad].
+        kappa: road curvature at ``x[IX_S]`` [1/m].
+        p: :class:`ga_drive_env.vehicle.VehicleKernelParams`.
+        out: (NX,) written with the time derivative.
+    """
+    y = x[IX_Y]
+    vx = x[IX_VX]
+    vy = x[IX_VY]
+    omega = x[IX_OMEGA]
+    delta = x[IX_DELTA]
+    tau = x[IX_TAU]
+    # cos(theta_c) (V_x cos psi - V_y sin psi) + sin(theta_c) (...) = V_x cos(e) - V_y sin(e)
+    e_psi = x[IX_PSI] - theta_c
+    c_e = math.cos(e_psi)
+    s_e = math.sin(e_psi)
+    out[IX_S] = (vx * c_e - vy * s_e) / max(1.0 - kappa * y, MIN_FRAME_SCALE)
+    out[IX_Y] = vx * s_e + vy * c_e
+    out[IX_PSI] = omega
+
+    alpha_f, alpha_r = slip_angles(vx, vy, omega, delta, p)
+    f_fc = lateral_force(alpha_f, p)
+    f_rc = lateral_force(alpha_r, p)
+    f_rl = tau / p.r_r
+    if tau < 0.0 and vx < V_BRAKE_FADE:
+        f_rl *= max(vx, 0.0) / V_BRAKE_FADE
+    f_aero = p.c_aero * vx * abs(vx)
+    s_d = math.sin(delta)
+    c_d = math.cos(delta)
+    out[IX_VX] = omega * vy + (2.0 * f_rl - 2.0 * f_fc * s_d - f_aero) / p.m
+    out[IX_VY] = -omega * vx + (2.0 * f_rc + 2.0 * f_fc * c_d) / p.m
+    out[IX_OMEGA] = 2.0 / p.j * (-f_rc * p.l_r + f_fc * p.l_f * c_d)
+
+    ddelta = u[IU_DDELTA]
+    if (delta >= p.delta_max and ddelta > 0.0) or (delta <= -p.delta_max and ddelta < 0.0):
+        ddelta = 0.0
+    dtau = u[IU_DTAU]
+    if (tau >= p.tau_max and dtau > 0.0) or (tau <= p.tau_min and dtau < 0.0):
+        dtau = 0.0
+    out[IX_DELTA] = ddelta
+    out[IX_TAU] = dtau
+
+
+@njit(cache=True)
+def _stage(x, u, track, p, out):
+    theta_c, kappa = heading_curvature(track, x[IX_S])
+    derivatives(x, u, theta_c, kappa, p, out)
+
+
+@njit(cache=True)
+def rk4_step(x, u, dt, track, p, out, work):
+    """One classical RK4 step of ``dt`` [s] with ``u`` held; ``out`` may alias ``x``.
+
+    Args:
+        x: (NX,) state.
+        u: (NU,) input, constant over the step.
+        dt: step [s].
+        track: :class:`ga_drive_env.kernels.chs.TrackTable`.
+        p: vehicle kernel parameters.
+        out: (NX,) next state.
+        work: (5, NX) scratch (k1..k4 and the stage state).
+    """
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    xs = work[4]
+    _stage(x, u, track, p, k1)
+    for i in range(NX):
+        xs[i] = x[i] + 0.5 * dt * k1[i]
+    _stage(xs, u, track, p, k2)
+    for i in range(NX):
+        xs[i] = x[i] + 0.5 * dt * k2[i]
+    _stage(xs, u, track, p, k3)
+    for i in range(NX):
+        xs[i] = x[i] + dt * k3[i]
+    _stage(xs, u, track, p, k4)
+    for i in range(NX):
+        out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    out[IX_DELTA] = min(max(out[IX_DELTA], -p.delta_max), p.delta_max)
+    out[IX_TAU] = min(max(out[IX_TAU], p.tau_min), p.tau_max)
+
+
+@njit(cache=True)
+def stiffness_rate(vx, p):
+    """Upper estimate of the fastest lateral/yaw eigenvalue magnitude [1/s].
+
+    Linearising eq:GA_model3 at zero slip (slope B C D) gives a V_y rate 4 B C D / (M v) and a
+    yaw rate 2 B C D (l_f^2 + l_r^2) / (J v), with v = V_x + eps; their sum bounds |lambda|.
+    """
+    v = max(vx, 0.0) + p.eps0 * math.exp(-max(vx, 0.0))
+    bcd = p.b * p.c * p.mu * p.fz
+    return bcd * (4.0 / p.m + 2.0 * (p.l_f * p.l_f + p.l_r * p.l_r) / p.j) / v
+
+
+@njit(cache=True)
+def n_stable_substeps(vx, dt, p):
+    """Smallest number of RK4 sub-steps of ``dt`` [s] that keeps |lambda| h <= 2.5."""
+    n = int(math.ceil(dt * stiffness_rate(vx, p) / RK4_STABLE_STEP))
+    return max(n, 1)
+
+
+@njit(cache=True)
+def integrate(x, u, dt, n_sub, track, p, out, work):
+    """Advance ``x`` by ``n_sub`` RK4 steps of ``dt`` [s] (more where stiffness requires).
+
+    Each nominal step is split into ``n_stable_substeps`` equal parts when the speed is low
+    enough for explicit RK4 to be unstable at ``dt``; at the SPEC's 0.01 s plant step this
+    only happens below about 1 m/s.
+
+    Args:
+        x: (NX,) state at the start.
+        u: (NU,) input held over the interval.
+        dt: nominal step [s].
+        n_sub: number of nominal steps.
+        track: track table.
+        p: vehicle kernel parameters.
+        out: (NX,) state at the end; may alias ``x``.
+        work: (5, NX) scratch.
+    """
+    out[:] = x
+    for _ in range(n_sub):
+        m = n_stable_substeps(out[IX_VX], dt, p)
+        h = dt / m
+        for _ in range(m):
+            rk4_step(out, u, h, track, p, out, work)
+
+
+@njit(cache=True)
+def rollout(x0, inputs, dt, n_sub, track, p, states, work):
+    """Trajectory under a sequence of held inputs.
+
+    Args:
+        x0: (NX,) initial state.
+        inputs: (N, NU) input of each interval [rad/s, N m/s].
+        dt: model step [s]; each interval lasts ``n_sub * dt``.
+        n_sub: model steps per interval.
+        track: track table.
+        p: vehicle kernel parameters.
+        states: (N + 1, NX) written with the state at each interval boundary.
+        work: (5, NX) scratch.
+    """
+    states[0] = x0
+    for k in range(inputs.shape[0]):
+        integrate(states[k], inputs[k], dt, n_sub, track, p, states[k + 1], work)
+
+
+@njit(cache=True)
+def rollout_batch(x0, inputs, dt, n_sub, track, p, states):
+    """Roll a population of input sequences from one initial state.
+
+    Args:
+        x0: (NX,) initial state.
+        inputs: (P, N, NU) inputs [rad/s, N m/s].
+        dt: model step [s].
+        n_sub: model steps per interval.
+        track: track table.
+        p: vehicle kernel parameters.
+        states: (P, N + 1, NX) written with each member's trajectory.
+    """
+    work = np.empty((5, NX))
+    for j in range(inputs.shape[0]):
+        rollout(x0, inputs[j], dt, n_sub, track, p, states[j], work)
