@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ga_drive_env.state import IX_DELTA, IX_TAU
 from ga_drive_env.vehicle import VehicleParams
 
 ACTION_MODES = ("rate", "absolute")
@@ -44,3 +45,18 @@ def rates_towards(targets: np.ndarray, delta: float, tau: float, period: float,
     """Rates [rad/s, N m/s] that reach ``targets`` within ``period`` [s], rate limits applied."""
     u = np.array([targets[0] - delta, targets[1] - tau]) / period
     return np.clip(u, -rate_scale(params), rate_scale(params))
+
+
+def action_for_rates(u: np.ndarray, state: np.ndarray, mode: str, period: float,
+                     params: VehicleParams) -> np.ndarray:
+    """Normalised action that applies input rates ``u`` [rad/s, N m/s] over one period.
+
+    In ``"rate"`` mode that is ``u`` scaled; in ``"absolute"`` mode it is the [delta, tau]
+    target reached after ``period`` [s] at those rates, from the current ``state``.
+    """
+    if mode == "rate":
+        return to_normalised(u, params)
+    delta = state[IX_DELTA] + u[0] * period
+    tau = state[IX_TAU] + u[1] * period
+    tau_norm = 2.0 * (tau - params.tau_min) / (params.tau_max - params.tau_min) - 1.0
+    return np.clip(np.array([delta / params.delta_max, tau_norm]), -1.0, 1.0)
