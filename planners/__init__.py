@@ -1,0 +1,9 @@
+"""Controllers for ga-drive behind one protocol: GA-MPC, MPPI, pure pursuit, SB3 policies."""
+
+from __future__ import annotations
+
+from planners.base import Plan, Policy, SupportsPlan
+from planners.context import PolicyContext
+from planners.registry import make_policy, policy_names
+
+__all__ = ["Plan", "Policy", "PolicyContext", "SupportsPlan", "make_policy", "policy_names"]
