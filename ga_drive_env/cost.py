@@ -1,0 +1,163 @@
+"""Weights of the paper's cost function (eq:GA_cost1..eq:GA_cost6) and their kernel form.
+
+The cost lives in ``ga_drive_env`` rather than in ``planners`` because three users share one
+stage cost: the GA-MPC planner, the env's reward and the evaluation's closed-loop cost.
+:class:`CostWeights` holds the tunable numbers; :func:`cost_params` joins them with the bounds
+they act on (lateral road bounds from the track, actuator and rate bounds from the vehicle) into
+a :class:`CostKernelParams` NamedTuple that the njit kernels of
+:mod:`ga_drive_env.kernels.cost` accept.
+
+Units. ``L_tot`` is dimensionless; each stage term is a cost *rate* [1/s], multiplied by the
+horizon step ``dt`` [s] in eq:GA_cost1. A quadratic weight on a quantity ``q`` of unit ``U``
+therefore has unit ``1/(U^2 s)``; an exponential slope ``p`` multiplies a slack of unit ``U`` so
+has unit ``1/U`` (the exponential itself is a rate in [1/s] with an implicit unit factor).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import NamedTuple
+
+from ga_drive_env.vehicle import VehicleParams
+
+
+class CostKernelParams(NamedTuple):
+    """Flat, numba-friendly weights and bounds for :mod:`ga_drive_env.kernels.cost` (SI)."""
+
+    w2: float
+    w4: float
+    w5: float
+    w6: float
+    w7: float
+    w8: float
+    s1: float
+    s2: float
+    p_yl: float
+    p_yh: float
+    p_delta: float
+    p_tau: float
+    p_u1: float
+    p_u2: float
+    p_obs: float
+    eps_obs: float
+    dt: float
+    b_yl: float
+    b_yh: float
+    delta_min: float
+    delta_max: float
+    tau_min: float
+    tau_max: float
+    ddelta_min: float
+    ddelta_max: float
+    dtau_min: float
+    dtau_max: float
+    ego_a: float
+    ego_b: float
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """Weights W, S, P of eq:GA_cost2..eq:GA_cost5 and the horizon step they pair with.
+
+    The paper publishes no weights. These were tuned once, in closed loop on the urban lap, and
+    are used unchanged for every scenario (``lap`` 4/8 m/s, ``parked`` 4..18 m/s, ``traffic``,
+    ``friction``), as the paper does. How they were chosen:
+
+    * Tracking: ``w4`` (speed error) sets the scale, 1 per (m/s)^2 per second. ``w2`` (lateral
+      offset) is kept small so the car may cut corners, as the paper's 8 m/s lap does; the
+      road bounds are held by the exponential ``p_yl``/``p_yh`` instead.
+    * Comfort: ``w5``, ``w6``, ``w7`` damp lateral slip, yaw rate and steering; ``w8``, ``s1``,
+      ``s2`` make torque and the input rates cost about as much at their typical magnitudes
+      (300 N m, 0.5 rad/s, 2000 N m/s) as 0.1..0.3 m/s of speed error.
+    * Soft constraints (eq:GA_cost4): each slope puts the exponential's value e at the bound,
+      about 1/e^2 at a tenth of the allowed range inside it and negligible at the centre.
+    * Obstacles (eq:GA_cost5): ``p_obs / (Z + eps_obs)`` reaches ``p_obs / eps_obs`` at contact
+      and costs about a metre of lateral offset at 1 m of clearance.
+    """
+
+    w2: float = 0.3
+    """Lateral offset y^2 weight [1/(m^2 s)] (eq:GA_cost2)."""
+    w4: float = 1.0
+    """Speed error (V_x - V_x_ref)^2 weight [s/m^2] (eq:GA_cost2)."""
+    w5: float = 1.0
+    """Lateral body speed V_y^2 weight [s/m^2] (eq:GA_cost2)."""
+    w6: float = 0.3
+    """Yaw rate omega^2 weight [s/rad^2] (eq:GA_cost2)."""
+    w7: float = 1.0
+    """Steering angle delta^2 weight [1/(rad^2 s)] (eq:GA_cost2)."""
+    w8: float = 1.0e-6
+    """Wheel torque tau^2 weight [1/(N^2 m^2 s)] (eq:GA_cost2)."""
+    s1: float = 0.3
+    """Steering rate u_1^2 weight [s/rad^2] (eq:GA_cost3)."""
+    s2: float = 1.0e-8
+    """Torque rate u_2^2 weight [s/(N^2 m^2)] (eq:GA_cost3)."""
+    p_yl: float = 8.0
+    """Slope of exp(1 - p Z_1) on Z_1 = y - b_yl [1/m] (eq:GA_cost4)."""
+    p_yh: float = 8.0
+    """Slope of exp(1 - p Z_2) on Z_2 = b_yh - y [1/m] (eq:GA_cost4)."""
+    p_delta: float = 30.0
+    """Slope on both steering slacks Z_3, Z_4 [1/rad] (eq:GA_cost4)."""
+    p_tau: float = 0.02
+    """Slope on both torque slacks Z_5, Z_6 [1/(N m)] (eq:GA_cost4)."""
+    p_u1: float = 15.0
+    """Slope on both steering-rate slacks Z_7, Z_8 [s/rad] (eq:GA_cost4)."""
+    p_u2: float = 0.003
+    """Slope on both torque-rate slacks Z_9, Z_10 [s/(N m)] (eq:GA_cost4)."""
+    p_obs: float = 1.0
+    """Numerator of the obstacle penalty p_obs / (Z_obs + eps_obs) [m/s] (eq:GA_cost5)."""
+    eps_obs: float = 0.05
+    """Regulariser of the obstacle penalty at zero gap [m] (eq:GA_cost5)."""
+    dt: float = 0.12
+    """Horizon step dt of the sums in eq:GA_cost1 and eq:GA_cost6 [s]."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"CostWeights.{f.name} must be a finite number, got {value!r}")
+            if f.name in ("eps_obs", "dt") and value <= 0:
+                raise ValueError(f"CostWeights.{f.name} must be > 0, got {value}")
+            if value < 0:
+                raise ValueError(f"CostWeights.{f.name} must be >= 0, got {value}")
+
+    def kernel(self, vehicle: VehicleParams, track_bounds: tuple[float, float]) -> CostKernelParams:
+        """The weights and their bounds as a kernel NamedTuple (cached), :func:`cost_params`."""
+        return cost_params(self, vehicle, track_bounds)
+
+
+@lru_cache(maxsize=64)
+def cost_params(weights: CostWeights, vehicle: VehicleParams,
+                track_bounds: tuple[float, float]) -> CostKernelParams:
+    """Join weights and bounds into the NamedTuple the cost kernels take (built once per key).
+
+    Args:
+        weights: the cost weights.
+        vehicle: nominal vehicle; gives the delta, tau and input-rate bounds (eq:GA_const1) and
+            the ego ellipse's semi-axes.
+        track_bounds: ``(b_yl, b_yh)`` lateral bounds of the CoG [m], ``b_yl < b_yh``.
+
+    Returns:
+        The kernel parameters.
+
+    Raises:
+        ValueError: if the bounds are not finite or inverted.
+    """
+    b_yl, b_yh = (float(b) for b in track_bounds)
+    if not (math.isfinite(b_yl) and math.isfinite(b_yh)) or b_yl >= b_yh:
+        raise ValueError(f"cost_params track_bounds must be finite with b_yl < b_yh, "
+                         f"got {track_bounds!r}")
+    return CostKernelParams(
+        w2=weights.w2, w4=weights.w4, w5=weights.w5, w6=weights.w6, w7=weights.w7,
+        w8=weights.w8, s1=weights.s1, s2=weights.s2,
+        p_yl=weights.p_yl, p_yh=weights.p_yh, p_delta=weights.p_delta, p_tau=weights.p_tau,
+        p_u1=weights.p_u1, p_u2=weights.p_u2, p_obs=weights.p_obs, eps_obs=weights.eps_obs,
+        dt=weights.dt, b_yl=b_yl, b_yh=b_yh,
+        delta_min=-vehicle.delta_max, delta_max=vehicle.delta_max,
+        tau_min=vehicle.tau_min, tau_max=vehicle.tau_max,
+        ddelta_min=-vehicle.ddelta_max, ddelta_max=vehicle.ddelta_max,
+        dtau_min=-vehicle.dtau_max, dtau_max=vehicle.dtau_max,
+        ego_a=float(vehicle.semi_axes[0]), ego_b=float(vehicle.semi_axes[1]),
+    )
