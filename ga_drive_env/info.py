@@ -23,6 +23,10 @@ class StepInfo(TypedDict):
         time: time since reset [s].
         progress: distance travelled along the centreline since reset [m].
         min_clearance: accurate smallest ego-obstacle gap now, inf without obstacles [m].
+        clearances: (K,) accurate gap to each obstacle now, negative on overlap [m].
+        input: (NU,) input rates applied during the last step [rad/s, N m/s] (zeros at reset).
+        stage_cost: the paper's stage cost of the last step times the control period, with
+            GA-MPC's weights (the evaluation's closed-loop cost sums it) [-].
         termination: why the episode ended (one of TERMINATION_REASONS or TRUNCATION_REASONS),
             or None while it runs.
         reward_terms: the named reward terms of this step [-].
@@ -34,5 +38,8 @@ class StepInfo(TypedDict):
     time: float
     progress: float
     min_clearance: float
+    clearances: np.ndarray
+    input: np.ndarray
+    stage_cost: float
     termination: str | None
     reward_terms: dict[str, float]

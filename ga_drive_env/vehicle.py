@@ -99,7 +99,8 @@ class VehicleParams:
         if not 0 <= self.e <= 1:
             raise ValueError(f"VehicleParams.e must be in [0, 1], got {self.e}")
         if len(self.semi_axes) != 2 or min(self.semi_axes) <= 0:
-            raise ValueError(f"VehicleParams.semi_axes must be two values > 0, got {self.semi_axes}")
+            raise ValueError(
+                f"VehicleParams.semi_axes must be two values > 0, got {self.semi_axes}")
 
     @property
     def wheelbase(self) -> float:
