@@ -1,18 +1,46 @@
 """Scaling between the env's normalised action in [-1, 1]^2 and physical inputs.
 
 The only place the scaling is written. ``action_mode="rate"`` (default) commands the paper's
-inputs ``[d(delta)/dt, d(tau)/dt]``; ``"absolute"`` commands targets ``[delta, tau]`` that the
-env tracks through the same rate limits.
+inputs ``[d(delta)/dt, d(tau)/dt]``, +-1 being the rate bounds; ``"absolute"`` commands
+``[delta, tau]`` targets (-1..1 over ``-delta_max..delta_max`` and ``tau_min..tau_max``) that
+the env reaches through the same rate limits.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ga_drive_env.state import IX_DELTA, IX_TAU
 from ga_drive_env.vehicle import VehicleParams
 
 ACTION_MODES = ("rate", "absolute")
+MODE_RATE, MODE_ABSOLUTE = 0, 1
+
+
+@njit(cache=True)
+def input_rates(a0, a1, mode, delta, tau, period, p, u):
+    """Write into ``u`` (NU,) the rates [rad/s, N m/s] that a normalised action commands.
+
+    Args:
+        a0: steering component of the action (clipped to [-1, 1]).
+        a1: torque component of the action (clipped to [-1, 1]).
+        mode: MODE_RATE or MODE_ABSOLUTE.
+        delta: current steering angle [rad] (absolute mode).
+        tau: current torque [N m] (absolute mode).
+        period: control period over which targets are reached [s].
+        p: vehicle kernel parameters (bounds).
+        u: (NU,) output.
+    """
+    a0 = min(max(a0, -1.0), 1.0)
+    a1 = min(max(a1, -1.0), 1.0)
+    if mode == MODE_RATE:
+        u[0] = a0 * p.ddelta_max
+        u[1] = a1 * p.dtau_max
+    else:
+        tau_target = p.tau_min + 0.5 * (a1 + 1.0) * (p.tau_max - p.tau_min)
+        u[0] = min(max((a0 * p.delta_max - delta) / period, -p.ddelta_max), p.ddelta_max)
+        u[1] = min(max((tau_target - tau) / period, -p.dtau_max), p.dtau_max)
 
 
 def rate_scale(params: VehicleParams) -> np.ndarray:
@@ -20,29 +48,14 @@ def rate_scale(params: VehicleParams) -> np.ndarray:
     return np.array([params.ddelta_max, params.dtau_max])
 
 
-def to_physical(action: np.ndarray, params: VehicleParams) -> np.ndarray:
-    """Input rates [rad/s, N m/s] for a normalised rate action (clipped to [-1, 1])."""
-    return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) * rate_scale(params)
-
-
 def to_normalised(u: np.ndarray, params: VehicleParams) -> np.ndarray:
     """Normalised rate action for input rates ``u`` [rad/s, N m/s], clipped to [-1, 1]."""
     return np.clip(np.asarray(u, dtype=np.float64) / rate_scale(params), -1.0, 1.0)
 
 
-def absolute_targets(action: np.ndarray, params: VehicleParams) -> np.ndarray:
-    """[delta, tau] targets [rad, N m] for a normalised absolute action.
-
-    -1..1 maps to ``-delta_max..delta_max`` for steering and ``tau_min..tau_max`` for torque.
-    """
-    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-    tau = params.tau_min + 0.5 * (a[1] + 1.0) * (params.tau_max - params.tau_min)
-    return np.array([a[0] * params.delta_max, tau])
-
-
 def rates_towards(targets: np.ndarray, delta: float, tau: float, period: float,
                   params: VehicleParams) -> np.ndarray:
-    """Rates [rad/s, N m/s] that reach ``targets`` within ``period`` [s], rate limits applied."""
+    """Rates [rad/s, N m/s] that reach [delta, tau] ``targets`` within ``period`` [s]."""
     u = np.array([targets[0] - delta, targets[1] - tau]) / period
     return np.clip(u, -rate_scale(params), rate_scale(params))
 

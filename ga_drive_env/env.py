@@ -10,17 +10,17 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ga_drive_env.action import absolute_targets, rates_towards, to_physical
+from ga_drive_env.action import MODE_ABSOLUTE, MODE_RATE, input_rates
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
-from ga_drive_env.kernels.vehicle import integrate
+from ga_drive_env.kernels.step import STATUS_NAMES, control_step, make_work
 from ga_drive_env.observation import build_observation, observation_space
-from ga_drive_env.obstacles import IO_S, as_array, check_on_track, propagate
+from ga_drive_env.obstacles import IO_S, as_array, check_on_track
 from ga_drive_env.reward import RewardModel
 from ga_drive_env.scenarios import get_scenario
-from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y, NX
+from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y, NX
 from ga_drive_env.track import load_track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
 
@@ -28,10 +28,6 @@ CONTROL_PERIOD = 0.05
 """Controller period, 20 Hz [s] (paper sec:ref_numsim)."""
 PLANT_STEP = 0.01
 """Plant integration step [s] (paper: 'Vehicle's Dynamic' at 0.01 s)."""
-MAX_HEADING_ERROR = 0.5 * math.pi
-"""Loss of control: heading error to the road beyond 90 degrees [rad]."""
-MAX_SIDESLIP = math.radians(45.0)
-"""Loss of control: body sideslip atan2(V_y, V_x) beyond this while moving [rad]."""
 
 
 class UrbanLapEnv(gym.Env):
@@ -114,7 +110,10 @@ class UrbanLapEnv(gym.Env):
         self.observation_space = observation_space(self.config.n_preview,
                                                    self.config.n_obstacles_observed)
         self._state = np.zeros(NX)
-        self._work = np.empty((5, NX))
+        self._work = make_work()
+        self._u = np.zeros(2)
+        self._mode = MODE_RATE if self.config.action_mode == "rate" else MODE_ABSOLUTE
+        self._n_sub = int(round(CONTROL_PERIOD / PLANT_STEP))
         self._obstacles = self._obstacles_t0.copy()
         self._start_obstacles = self._obstacles_t0.copy()
         self._gaps = np.empty(len(obstacles))
@@ -156,7 +155,9 @@ class UrbanLapEnv(gym.Env):
         self._obstacles[:] = self._start_obstacles
         self._plan_overlay = None
         self._trail = []
-        self._measure()
+        ego_clearances(self._state, self._obstacles, self._xy, self._table,
+                       *self.nominal_vehicle.semi_axes, self._gaps)
+        self._observe()
         info = self._info(None, {}, np.zeros(2), 0.0)
         if self.render_mode == "human":
             self.render()
@@ -164,70 +165,48 @@ class UrbanLapEnv(gym.Env):
 
     def step(self, action):
         """Apply one 20 Hz action: five 0.01 s RK4 plant steps, then move the obstacles."""
-        a = np.asarray(action, dtype=np.float64)
+        a = np.asarray(action)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
-        if not (math.isfinite(a[0]) and math.isfinite(a[1])):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        if self.config.action_mode == "rate":
-            u = to_physical(a, self._plant)
-        else:
-            u = rates_towards(absolute_targets(a, self._plant), self._state[IX_DELTA],
-                              self._state[IX_TAU], self.dt, self._plant)
-        previous = self._state.copy()
-        integrate(self._state, u, PLANT_STEP, int(round(self.dt / PLANT_STEP)), self._table,
-                  self._plant.kernel(), self._state, self._work)
-        finite = bool(np.all(np.isfinite(self._state)))
-        if not finite:
-            self._state[:] = previous
+        a0, a1 = float(a[0]), float(a[1])
+        if not (math.isfinite(a0) and math.isfinite(a1)):
+            raise ValueError(f"action must be finite, got {[a0, a1]}")
+        x = self._state
+        plant = self._plant.kernel()
+        input_rates(a0, a1, self._mode, x[IX_DELTA], x[IX_TAU], self.dt, plant, self._u)
+        s_before = x[IX_S]
         self._time += self.dt
         self._steps += 1
-        propagate(self._start_obstacles, self._time, self.track.length, self._obstacles)
-        self._measure()
-
-        reason = None if finite else "loss_of_control"
-        reason = reason or self._termination()
+        step_cost, status = control_step(
+            x, self._u, PLANT_STEP, self._n_sub, self._table, plant, self._work,
+            self._start_obstacles, self._time, self._obstacles, self._xy,
+            *self.nominal_vehicle.semi_axes, self._gaps, self._reward.cost, self.v_ref,
+            self.dt, 0.5 * self.track.road_width)
+        self._observe()
+        reason = STATUS_NAMES[status]
         terminated = reason is not None
         truncated = False
         if not terminated:
-            if self._state[IX_S] - self._start_s >= self.config.laps * self.track.length:
+            if x[IX_S] - self._start_s >= self.config.laps * self.track.length:
                 reason, truncated = "lap_complete", True
             elif self._time >= self.time_limit - 1e-9:
                 reason, truncated = "time_limit", True
-        stage_cost = self._reward.stage_cost(self._state, u, self.v_ref, self._gaps)
-        terms = self._reward.terms(previous, self._state, stage_cost, terminated)
-        reward = float(sum(terms.values()))
+        terms = self._reward.terms(float(x[IX_S] - s_before), step_cost, terminated)
+        reward = terms["progress"] + terms["cost"] + terms["terminal"]
         if self.render_mode is not None:
-            self._trail.append(self.track.to_global(self._state[IX_S], self._state[IX_Y]))
+            self._trail.append(self.track.to_global(x[IX_S], x[IX_Y]))
             if self.render_mode == "human":
                 self.render()
-        info = self._info(reason, terms, u, stage_cost)
+        info = self._info(reason, terms, self._u, step_cost)
         return self._obs.copy(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ pieces
-    def _measure(self) -> None:
-        """Refresh clearances and the observation from the current state."""
-        ego_a, ego_b = self.nominal_vehicle.semi_axes
-        ego_clearances(self._state, self._obstacles, self._xy, self._table, ego_a, ego_b,
-                       self._gaps)
+    def _observe(self) -> None:
         cfg = self.config
         build_observation(self._state, self.v_ref, self._obstacles, self._table,
                           self._plant.kernel(), 0.5 * self.track.road_width,
                           cfg.preview_spacing, cfg.n_preview, cfg.n_obstacles_observed,
                           cfg.obstacle_range, self._obs)
-
-    def _termination(self) -> str | None:
-        x = self._state
-        if self._gaps.size and self._gaps.min() < 0.0:
-            return "collision"
-        if abs(x[IX_Y]) > 0.5 * self.track.road_width:
-            return "off_road"
-        e_psi = self.track.heading_error(x[IX_S], x[IX_PSI])
-        moving = math.hypot(x[IX_VX], x[IX_VY]) > 2.0
-        if abs(e_psi) > MAX_HEADING_ERROR or (
-                moving and abs(math.atan2(x[IX_VY], x[IX_VX])) > MAX_SIDESLIP):
-            return "loss_of_control"
-        return None
 
     def _info(self, reason: str | None, terms: dict[str, float], u: np.ndarray,
               stage_cost: float) -> StepInfo:

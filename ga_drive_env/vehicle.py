@@ -35,6 +35,8 @@ class VehicleKernelParams(NamedTuple):
     delta_max: float
     tau_min: float
     tau_max: float
+    ddelta_max: float
+    dtau_max: float
 
 
 @dataclass(frozen=True)
@@ -123,6 +125,7 @@ class VehicleParams:
             m=self.m, j=self.j, l_f=self.l_f, l_r=self.l_r, r_r=self.r_r, c_aero=self.c_aero,
             eps0=self.eps0, fz=self.fz, b=self.b, c=self.c, e=self.e, mu=self.mu,
             delta_max=self.delta_max, tau_min=self.tau_min, tau_max=self.tau_max,
+            ddelta_max=self.ddelta_max, dtau_max=self.dtau_max,
         )
 
     def kernel(self) -> VehicleKernelParams:

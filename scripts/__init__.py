@@ -1,0 +1,1 @@
+"""Command-line scripts of ga-drive: each a thin main(argv) over library calls."""
