@@ -1,0 +1,215 @@
+"""GA-MPC: the paper's genetic-algorithm NMPC as a policy (a thin shell over ``ga_kernels``).
+
+Each ``act`` runs one :func:`planners.ga_kernels.plan` call: the whole evolution (50 x 10
+candidates by default) of the linear-ramp inputs ``u_j(i) = a_j i + b_j`` over a horizon of
+N = 20 steps of 0.12 s, each candidate integrated by the env's own model
+(:func:`ga_drive_env.kernels.vehicle.integrate`, 0.06 s RK4, sub-stepped at low speed) with the
+planner's nominal vehicle, and scored by eq:GA_cost1. The applied input is the best
+candidate's ``b`` (eq:GA_prob9 at i = 0), converted to the env's action.
+
+The shell reads ``info["state"]``, ``info["obstacles"]`` and ``info["v_ref"]`` only, never the
+plant's friction. It validates them, calls the kernel, then checks finiteness and clips; a
+non-finite result falls back to the previous plan shifted by the control period, or zero
+rates, and is counted in ``stats["n_fallbacks"]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ga_drive_env.action import action_for_rates
+from ga_drive_env.cost import CostKernelParams, CostWeights
+from ga_drive_env.info import StepInfo
+from ga_drive_env.obstacles import NO
+from ga_drive_env.state import NU, NX
+from planners.base import Plan
+from planners.context import PolicyContext
+from planners.ga_kernels import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams, plan
+
+
+@dataclass(frozen=True)
+class GAConfig:
+    """Settings of the GA-MPC planner (paper §IV; defaults of SPEC §7)."""
+
+    n_steps: int = 20
+    """Horizon N, number of horizon steps [-]."""
+    dt: float = 0.12
+    """Horizon step [s]; must equal ``weights.dt``."""
+    model_dt: float = 0.06
+    """Model integration step inside a horizon step [s]; ``dt`` must be a multiple of it."""
+    n_pop: int = 50
+    """Population size N_pop [-]; at least 12 (elite, 9 variational, one crossover pair)."""
+    n_gen: int = 10
+    """Generations N_gen, each one evaluated population [-]."""
+    var: float = 0.1
+    """Relative variation of b in the 9 variational candidates [-] (fig:GA_2)."""
+    mut_threshold: float = 0.8
+    """beta_th of eq:GA_prob8: a gene mutates when its uniform draw is >= this [-]."""
+    mut_range: float = 0.3
+    """alpha_mut is drawn uniformly in [-mut_range, mut_range] (eq:GA_prob8) [-]."""
+    input_limits: tuple[float, float] = (1.0, 5000.0)
+    """lim_u1 [rad/s], lim_u2 [N m/s] of the random candidates (eq:GA_prob3); at most the
+    vehicle's rate bounds."""
+    weights: CostWeights = field(default_factory=CostWeights)
+    """Cost weights of eq:GA_cost1..eq:GA_cost6."""
+    shift_previous: bool = False
+    """Option: shift the previous solution by the elapsed control period before reusing it."""
+    additive_mutation: float = 0.0
+    """Option: additive mutation step, a fraction of lim (0 = off, the paper's rule) [-]."""
+
+    def __post_init__(self) -> None:
+        for name in ("n_steps", "n_pop", "n_gen"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"GAConfig.{name} must be an integer >= 1, got {value!r}")
+        if self.n_pop < N_KEPT + 2:
+            raise ValueError(f"GAConfig.n_pop must be >= {N_KEPT + 2}, got {self.n_pop}")
+        if self.n_steps < 2:
+            raise ValueError(f"GAConfig.n_steps must be >= 2, got {self.n_steps}")
+        for name in ("dt", "model_dt"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"GAConfig.{name} must be finite and > 0, got {value!r}")
+        ratio = self.dt / self.model_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"GAConfig.dt ({self.dt}) must be a multiple of "
+                             f"GAConfig.model_dt ({self.model_dt})")
+        if not isinstance(self.weights, CostWeights):
+            raise ValueError(f"GAConfig.weights must be CostWeights, got {self.weights!r}")
+        if abs(self.weights.dt - self.dt) > 1e-12:
+            raise ValueError(f"GAConfig.dt ({self.dt}) must equal GAConfig.weights.dt "
+                             f"({self.weights.dt})")
+        for name, lo, hi in (("var", 0.0, 1.0), ("mut_threshold", 0.0, 1.0),
+                             ("mut_range", 0.0, 1.0), ("additive_mutation", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"GAConfig.{name} must be in [{lo}, {hi}], got {value!r}")
+        if (len(self.input_limits) != 2
+                or not all(math.isfinite(v) and v > 0 for v in self.input_limits)):
+            raise ValueError(f"GAConfig.input_limits must be two finite values > 0, "
+                             f"got {self.input_limits!r}")
+
+    @property
+    def n_sub(self) -> int:
+        """Model steps per horizon step [-]."""
+        return round(self.dt / self.model_dt)
+
+    @cached_property
+    def _kernel(self) -> GAKernelParams:
+        return GAKernelParams(
+            n_steps=self.n_steps, n_pop=self.n_pop, n_gen=self.n_gen, var=self.var,
+            mut_threshold=self.mut_threshold, mut_range=self.mut_range,
+            add_mut=self.additive_mutation, lim_u1=float(self.input_limits[0]),
+            lim_u2=float(self.input_limits[1]), model_dt=self.model_dt, n_sub=self.n_sub)
+
+    def kernel(self) -> GAKernelParams:
+        """The settings as the NamedTuple the GA kernels take (built once)."""
+        return self._kernel
+
+
+def parse_info(info: StepInfo) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(state (NX,), obstacles (K, NO), v_ref)`` from ``info`` as float64, shapes checked.
+
+    Raises:
+        ValueError: naming the key whose shape is wrong.
+    """
+    state = np.ascontiguousarray(info["state"], dtype=np.float64)
+    if state.shape != (NX,):
+        raise ValueError(f"info['state'] must have shape ({NX},), got {state.shape}")
+    obstacles = np.ascontiguousarray(info["obstacles"], dtype=np.float64).reshape(-1, NO)
+    return state, obstacles, float(info["v_ref"])
+
+
+def ramp_at(genes: np.ndarray, index: float) -> np.ndarray:
+    """(NU,) input of the ramp ``a i + b`` at a (fractional) step ``index`` [rad/s, N m/s]."""
+    return np.array([genes[IG_A1] * index + genes[IG_B1], genes[IG_A2] * index + genes[IG_B2]])
+
+
+class GaMpcPolicy:
+    """The paper's GA-MPC behind the :class:`planners.base.Policy` protocol."""
+
+    def __init__(self, context: PolicyContext, config: GAConfig | None = None) -> None:
+        self.context = context
+        self.config = config if config is not None else GAConfig()
+        vehicle = context.vehicle
+        for k, bound, name in ((0, vehicle.ddelta_max, "ddelta_max"),
+                               (1, vehicle.dtau_max, "dtau_max")):
+            if self.config.input_limits[k] > bound:
+                raise ValueError(f"GAConfig.input_limits[{k}] ({self.config.input_limits[k]}) "
+                                 f"exceeds VehicleParams.{name} ({bound})")
+        track = context.track
+        self._table = track.table()
+        self._vp = vehicle.kernel()
+        self._cp: CostKernelParams = self.config.weights.kernel(
+            vehicle, (float(track.bound_low), float(track.bound_high)))
+        self._gp = self.config.kernel()
+        self._lo = np.array([self._cp.ddelta_min, self._cp.dtau_min])
+        self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
+        self._t = np.arange(self.config.n_steps + 1) * self.config.dt
+        self.reset()
+
+    def reset(self, *, seed: int | None = None) -> None:
+        """Forget the previous solution; seed the GA's generator."""
+        self._rng = np.random.default_rng(seed)
+        self._previous = np.zeros(NG)
+        self._last_plan: Plan | None = None
+        self._n_fallbacks = 0
+
+    @property
+    def last_plan(self) -> Plan | None:
+        """The plan behind the latest action, or None before the first."""
+        return self._last_plan
+
+    def plan(self, state: np.ndarray, obstacles: np.ndarray, v_ref: float) -> Plan:
+        """Run one GA plan from ``state`` and return it (``inputs[0]`` is the applied input)."""
+        cfg = self.config
+        previous = self._previous.copy()
+        if cfg.shift_previous and self._last_plan is not None:
+            shift = self.context.dt / cfg.dt
+            previous[IG_B1] += previous[IG_A1] * shift
+            previous[IG_B2] += previous[IG_A2] * shift
+        best = np.empty(NG)
+        states = np.empty((cfg.n_steps + 1, NX))
+        inputs = np.empty((cfg.n_steps, NU))
+        history = np.empty(cfg.n_gen)
+        cost, n_nonfinite = plan(state, v_ref, obstacles, previous, self._gp, self._table,
+                                 self._vp, self._cp, self._rng, best, states, inputs, history)
+        stats = {"generations": float(cfg.n_gen), "best_cost": float(cost),
+                 "best_fitness": 1.0 / cost if math.isfinite(cost) and cost > 0 else 0.0,
+                 "first_generation_cost": float(history[0]),
+                 "n_rollouts": float(cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1)),
+                 "n_nonfinite": float(n_nonfinite)}
+        if np.all(np.isfinite(best)) and np.all(np.isfinite(inputs[0])):
+            self._previous = best
+        return Plan(t=self._t, states=states, inputs=inputs, cost=float(cost), stats=stats)
+
+    def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
+        """Normalised env action (2,) for the best plan's first input; always finite, in bounds."""
+        state, obstacles, v_ref = parse_info(info)
+        u = None
+        new_plan = None
+        if np.all(np.isfinite(state)) and math.isfinite(v_ref) and np.all(np.isfinite(obstacles)):
+            new_plan = self.plan(state, obstacles, v_ref)
+            if np.all(np.isfinite(new_plan.inputs[0])):
+                u = new_plan.inputs[0]
+        if u is None:
+            u = self._fallback()
+        u = np.clip(u, self._lo, self._hi)
+        if new_plan is not None:
+            stats = dict(new_plan.stats, n_fallbacks=float(self._n_fallbacks))
+            self._last_plan = dataclasses.replace(new_plan, stats=stats)
+        safe_state = np.where(np.isfinite(state), state, 0.0)
+        action = action_for_rates(u, safe_state, self.context.action_mode, self.context.dt,
+                                  self.context.vehicle)
+        return np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
+
+    def _fallback(self) -> np.ndarray:
+        """The previous solution one control period on, or zero rates; counted."""
+        self._n_fallbacks += 1
+        u = ramp_at(self._previous, self.context.dt / self.config.dt)
+        return u if np.all(np.isfinite(u)) else np.zeros(NU)

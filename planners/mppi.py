@@ -1,0 +1,288 @@
+"""MPPI (Williams et al., information-theoretic MPC) on the GA's rollout and cost kernels.
+
+The fairest peer of the GA: same model (:func:`ga_drive_env.kernels.vehicle.integrate` at
+0.06 s, nominal friction), same cost (eq:GA_cost1), same horizon (20 x 0.12 s), same rollout
+budget per plan (500 trajectories). The budget is spent as **one iteration of 500 samples**,
+the standard MPPI of Williams et al.: the importance-sampling estimate of the optimal input
+improves with the number of samples of one batch, whereas ten iterations of 50 samples would
+re-centre on noisy 50-sample estimates; the warm start (the previous solution shifted by the
+control period) already provides the iteration over time. ``n_iter`` can trade samples for
+iterations at equal budget.
+
+| symbol   | meaning                                                     | unit          |
+|----------|-------------------------------------------------------------|---------------|
+| U        | nominal input sequence (N, NU), held over each horizon step | rad/s, N m/s  |
+| eps_k    | noise of sample k, N(0, diag(sigma^2)) per step; eps_0 = 0  | rad/s, N m/s  |
+| S_k      | L_tot(U + eps_k) + lambda sum_t U_t^T Sigma^-1 eps_k,t      | -             |
+| lambda   | temperature                                                 | -             |
+| w_k      | exp(-(S_k - min S) / lambda) / sum, zero for non-finite S_k | -             |
+| U'       | U + sum_k w_k eps_k, clipped to the rate bounds             | rad/s, N m/s  |
+
+Sample 0 is the nominal itself (zero noise), so the update never ignores the warm start.
+Noise is drawn serially from the ``np.random.Generator``; rollouts run in parallel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ga_drive_env.action import action_for_rates
+from ga_drive_env.cost import CostWeights
+from ga_drive_env.info import StepInfo
+from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
+from ga_drive_env.kernels.vehicle import rollout
+from ga_drive_env.obstacles import NO
+from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
+from planners.base import Plan
+from planners.context import PolicyContext
+from planners.ga_kernels import evaluate_population
+from planners.ga_mpc import parse_info
+
+
+class MppiKernelParams(NamedTuple):
+    """Settings of one MPPI plan, for kernels (see :class:`MPPIConfig`)."""
+
+    n_steps: int
+    n_samples: int
+    n_iter: int
+    temperature: float
+    sigma_u1: float
+    sigma_u2: float
+    model_dt: float
+    n_sub: int
+
+
+@dataclass(frozen=True)
+class MPPIConfig:
+    """Settings of the MPPI planner (horizon and budget equal to the GA's defaults)."""
+
+    n_steps: int = 20
+    """Horizon N [-]."""
+    dt: float = 0.12
+    """Horizon step [s]; must equal ``weights.dt``."""
+    model_dt: float = 0.06
+    """Model step [s]; ``dt`` must be a multiple of it."""
+    n_samples: int = 500
+    """Sampled trajectories per iteration [-]."""
+    n_iter: int = 1
+    """Iterations per plan [-]; the rollout budget is ``n_samples * n_iter``."""
+    temperature: float = 0.5
+    """lambda of the exponential weights [-] (same unit as L_tot)."""
+    sigma: tuple[float, float] = (0.3, 1500.0)
+    """Noise standard deviation on the input rates [rad/s, N m/s]."""
+    weights: CostWeights = field(default_factory=CostWeights)
+    """Cost weights of eq:GA_cost1..eq:GA_cost6 (shared with GA-MPC)."""
+
+    def __post_init__(self) -> None:
+        for name in ("n_steps", "n_samples", "n_iter"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"MPPIConfig.{name} must be an integer >= 1, got {value!r}")
+        if self.n_samples < 2:
+            raise ValueError(f"MPPIConfig.n_samples must be >= 2, got {self.n_samples}")
+        for name in ("dt", "model_dt", "temperature"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"MPPIConfig.{name} must be finite and > 0, got {value!r}")
+        ratio = self.dt / self.model_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"MPPIConfig.dt ({self.dt}) must be a multiple of "
+                             f"MPPIConfig.model_dt ({self.model_dt})")
+        if not isinstance(self.weights, CostWeights) or abs(self.weights.dt - self.dt) > 1e-12:
+            raise ValueError(f"MPPIConfig.weights must be CostWeights with dt = {self.dt}, "
+                             f"got {self.weights!r}")
+        if len(self.sigma) != 2 or not all(math.isfinite(v) and v > 0 for v in self.sigma):
+            raise ValueError(f"MPPIConfig.sigma must be two finite values > 0, got {self.sigma!r}")
+
+    @cached_property
+    def _kernel(self) -> MppiKernelParams:
+        return MppiKernelParams(
+            n_steps=self.n_steps, n_samples=self.n_samples, n_iter=self.n_iter,
+            temperature=self.temperature, sigma_u1=float(self.sigma[0]),
+            sigma_u2=float(self.sigma[1]), model_dt=self.model_dt,
+            n_sub=round(self.dt / self.model_dt))
+
+    def kernel(self) -> MppiKernelParams:
+        """The settings as the NamedTuple the MPPI kernel takes (built once)."""
+        return self._kernel
+
+
+@njit(cache=True)
+def mppi_weights(costs, temperature, out):
+    """w_k = exp(-(S_k - min S) / lambda) / sum_j (...); zero for non-finite S_k.
+
+    Returns:
+        False (and all-zero weights) when no cost is finite.
+    """
+    lowest = math.inf
+    for k in range(costs.shape[0]):
+        if costs[k] < lowest:
+            lowest = costs[k]
+    if not math.isfinite(lowest):
+        out[:] = 0.0
+        return False
+    total = 0.0
+    for k in range(costs.shape[0]):
+        w = math.exp(-(costs[k] - lowest) / temperature) if math.isfinite(costs[k]) else 0.0
+        out[k] = w
+        total += w
+    for k in range(costs.shape[0]):
+        out[k] /= total
+    return True
+
+
+@njit(cache=True)
+def mppi_update(nominal, noise, weights, out):
+    """U' = U + sum_k w_k eps_k: nominal (N, NU), noise (K, N, NU), weights (K,), out (N, NU)."""
+    out[:] = nominal
+    for k in range(noise.shape[0]):
+        w = weights[k]
+        if w == 0.0:
+            continue
+        for i in range(noise.shape[1]):
+            for j in range(noise.shape[2]):
+                out[i, j] += w * noise[k, i, j]
+
+
+@njit(cache=True)
+def shift_inputs(nominal, fraction, out):
+    """Warm start: the sequence ``fraction`` of a step later, linear in between, last held."""
+    n = nominal.shape[0]
+    for i in range(n):
+        nxt = min(i + 1, n - 1)
+        for j in range(nominal.shape[1]):
+            out[i, j] = (1.0 - fraction) * nominal[i, j] + fraction * nominal[nxt, j]
+
+
+@njit(cache=True)
+def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, cp, rng, states, history):
+    """One MPPI plan (all iterations in one call); ``nominal`` (N, NU) is updated in place.
+
+    Args:
+        x0: (NX,) current state.
+        v_ref: reference speed [m/s].
+        obstacles: (K, NO) latest obstacle measurement.
+        nominal: (N, NU) warm-start inputs, overwritten with the plan [rad/s, N m/s].
+        m: :class:`MppiKernelParams`.
+        track: track table.
+        vp: vehicle kernel parameters (nominal friction).
+        cp: cost kernel parameters.
+        rng: ``np.random.Generator``.
+        states: (N + 1, NX) written with the plan's predicted states.
+        history: (n_iter,) written with the lowest sampled S of each iteration.
+
+    Returns:
+        ``(cost, n_nonfinite)``: L_tot of the returned plan and the number of samples with a
+        non-finite cost.
+    """
+    n = m.n_steps
+    predictions = np.empty((n + 1, obstacles.shape[0], NO))
+    predict_obstacles(obstacles, n, cp.dt, track.length, predictions)
+    noise = np.empty((m.n_samples, n, NU))
+    samples = np.empty((m.n_samples, n, NU))
+    costs = np.empty(m.n_samples)
+    weights = np.empty(m.n_samples)
+    updated = np.empty((n, NU))
+    n_nonfinite = 0
+    for it in range(m.n_iter):
+        for k in range(m.n_samples):
+            for i in range(n):
+                if k == 0:
+                    noise[k, i, IU_DDELTA] = 0.0
+                    noise[k, i, IU_DTAU] = 0.0
+                else:
+                    noise[k, i, IU_DDELTA] = m.sigma_u1 * rng.standard_normal()
+                    noise[k, i, IU_DTAU] = m.sigma_u2 * rng.standard_normal()
+                samples[k, i, IU_DDELTA] = nominal[i, IU_DDELTA] + noise[k, i, IU_DDELTA]
+                samples[k, i, IU_DTAU] = nominal[i, IU_DTAU] + noise[k, i, IU_DTAU]
+        evaluate_population(x0, samples, 0, v_ref, predictions, m.model_dt, m.n_sub, track, vp,
+                            cp, costs)
+        lowest = math.inf
+        for k in range(m.n_samples):
+            if not math.isfinite(costs[k]):
+                n_nonfinite += 1
+                continue
+            control = 0.0  # lambda U^T Sigma^-1 eps (Williams et al.)
+            for i in range(n):
+                control += (nominal[i, IU_DDELTA] * noise[k, i, IU_DDELTA] / m.sigma_u1 ** 2
+                            + nominal[i, IU_DTAU] * noise[k, i, IU_DTAU] / m.sigma_u2 ** 2)
+            costs[k] += m.temperature * control
+            lowest = min(lowest, costs[k])
+        history[it] = lowest
+        if mppi_weights(costs, m.temperature, weights):
+            mppi_update(nominal, noise, weights, updated)
+            nominal[:] = updated
+        for i in range(n):
+            nominal[i, IU_DDELTA] = min(max(nominal[i, IU_DDELTA], cp.ddelta_min), cp.ddelta_max)
+            nominal[i, IU_DTAU] = min(max(nominal[i, IU_DTAU], cp.dtau_min), cp.dtau_max)
+    if not np.all(np.isfinite(x0)):
+        states[:] = np.nan
+        return math.inf, n_nonfinite
+    rollout(x0, nominal, m.model_dt, m.n_sub, track, vp, states, np.empty((5, NX)))
+    return trajectory_cost(states, nominal, v_ref, predictions, track, cp), n_nonfinite
+
+
+class MppiPolicy:
+    """MPPI behind the :class:`planners.base.Policy` protocol, warm-started by shifting."""
+
+    def __init__(self, context: PolicyContext, config: MPPIConfig | None = None) -> None:
+        self.context = context
+        self.config = config if config is not None else MPPIConfig()
+        track = context.track
+        self._table = track.table()
+        self._vp = context.vehicle.kernel()
+        self._cp = self.config.weights.kernel(
+            context.vehicle, (float(track.bound_low), float(track.bound_high)))
+        self._mp = self.config.kernel()
+        self._lo = np.array([self._cp.ddelta_min, self._cp.dtau_min])
+        self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
+        self._t = np.arange(self.config.n_steps + 1) * self.config.dt
+        self.reset()
+
+    def reset(self, *, seed: int | None = None) -> None:
+        """Zero the nominal inputs; seed the noise generator."""
+        self._rng = np.random.default_rng(seed)
+        self._nominal = np.zeros((self.config.n_steps, NU))
+        self._last_plan: Plan | None = None
+        self._n_fallbacks = 0
+
+    @property
+    def last_plan(self) -> Plan | None:
+        """The plan behind the latest action, or None before the first."""
+        return self._last_plan
+
+    def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
+        """Normalised env action (2,); always finite and in bounds."""
+        state, obstacles, v_ref = parse_info(info)
+        cfg = self.config
+        u = None
+        if np.all(np.isfinite(state)) and math.isfinite(v_ref) and np.all(np.isfinite(obstacles)):
+            nominal = self._nominal.copy()
+            states = np.empty((cfg.n_steps + 1, NX))
+            history = np.empty(cfg.n_iter)
+            cost, n_bad = mppi_plan(state, v_ref, obstacles, nominal, self._mp, self._table,
+                                    self._vp, self._cp, self._rng, states, history)
+            if np.all(np.isfinite(nominal)):
+                u = nominal[0].copy()
+                self._last_plan = Plan(t=self._t, states=states, inputs=nominal, cost=float(cost),
+                                       stats={"iterations": float(cfg.n_iter),
+                                              "n_rollouts": float(cfg.n_iter * cfg.n_samples),
+                                              "best_sample_cost": float(history[-1]),
+                                              "n_nonfinite": float(n_bad),
+                                              "n_fallbacks": float(self._n_fallbacks)})
+                self._nominal = np.empty_like(nominal)
+                shift_inputs(nominal, min(self.context.dt / cfg.dt, 1.0), self._nominal)
+        if u is None or not np.all(np.isfinite(u)):
+            self._n_fallbacks += 1
+            u = self._nominal[0] if np.all(np.isfinite(self._nominal[0])) else np.zeros(NU)
+        u = np.clip(u, self._lo, self._hi)
+        safe_state = np.where(np.isfinite(state), state, 0.0)
+        action = action_for_rates(u, safe_state, self.context.action_mode, self.context.dt,
+                                  self.context.vehicle)
+        return np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)

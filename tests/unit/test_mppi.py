@@ -1,0 +1,150 @@
+"""MPPI weights, update, warm start and the one-call plan kernel."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ga_drive_env.cost import CostWeights, cost_params
+from ga_drive_env.kernels.chs import TrackTable
+from ga_drive_env.obstacles import NO
+from ga_drive_env.vehicle import VehicleParams
+from planners.context import PolicyContext
+from planners.mppi import (
+    MPPIConfig,
+    MppiPolicy,
+    mppi_plan,
+    mppi_update,
+    mppi_weights,
+    shift_inputs,
+)
+
+VEHICLE = VehicleParams()
+VP = VEHICLE.kernel()
+CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
+M = MPPIConfig().kernel()
+
+
+class TableTrack:
+    """The part of ``Track`` a policy uses, around a hand-built table."""
+
+    def __init__(self, table, bounds=(-1.75, 1.75)):
+        self._table = table
+        self.length = table.length
+        self.bound_low, self.bound_high = bounds
+
+    def table(self):
+        return self._table
+
+
+def straight(length=1000.0, n=2001):
+    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+
+
+def run_plan(x0, seed, m=M, nominal=None):
+    nominal = np.zeros((m.n_steps, 2)) if nominal is None else nominal.copy()
+    states = np.empty((m.n_steps + 1, 8))
+    history = np.empty(m.n_iter)
+    cost, n_bad = mppi_plan(x0, 8.0, np.zeros((0, NO)), nominal, m, straight(), VP, CP,
+                            np.random.default_rng(seed), states, history)
+    return cost, n_bad, nominal, states
+
+
+def test_config_validation_names_the_field():
+    with pytest.raises(ValueError, match="MPPIConfig.temperature"):
+        MPPIConfig(temperature=0.0)
+    with pytest.raises(ValueError, match="MPPIConfig.sigma"):
+        MPPIConfig(sigma=(0.3, -1.0))
+    with pytest.raises(ValueError, match="MPPIConfig.dt"):
+        MPPIConfig(model_dt=0.05)
+
+
+def test_default_budget_equals_the_ga_budget():
+    cfg = MPPIConfig()
+    assert cfg.n_samples * cfg.n_iter == 500
+
+
+def test_weights_are_the_softmin_of_costs():
+    costs = np.array([3.0, 1.0, np.inf, 2.0, np.nan])
+    w = np.empty(5)
+    assert mppi_weights(costs, 0.5, w)
+    e = np.exp(-(np.array([3.0, 1.0, 2.0]) - 1.0) / 0.5)
+    np.testing.assert_allclose(w[[0, 1, 3]], e / e.sum(), rtol=1e-14)
+    assert w[2] == 0.0 and w[4] == 0.0
+    assert not mppi_weights(np.full(3, np.inf), 0.5, np.empty(3))
+
+
+def test_update_adds_the_weighted_noise():
+    rng = np.random.default_rng(0)
+    nominal = rng.normal(size=(4, 2))
+    noise = rng.normal(size=(3, 4, 2))
+    w = np.array([0.2, 0.5, 0.3])
+    out = np.empty((4, 2))
+    mppi_update(nominal, noise, w, out)
+    np.testing.assert_allclose(out, nominal + np.tensordot(w, noise, axes=1), rtol=1e-14)
+
+
+def test_update_moves_toward_the_optimum_of_a_toy_quadratic():
+    rng = np.random.default_rng(1)
+    target = np.linspace(-1.0, 1.0, 10)[:, None] * np.array([0.5, 2.0])
+    nominal = np.zeros((10, 2))
+    w = np.empty(400)
+    out = np.empty_like(nominal)
+    for _ in range(30):
+        noise = rng.normal(size=(400, 10, 2)) * np.array([0.2, 0.8])
+        costs = (((nominal + noise - target) / [0.5, 2.0]) ** 2).sum(axis=(1, 2))
+        mppi_weights(costs, 1.0, w)
+        mppi_update(nominal, noise, w, out)
+        nominal = out.copy()
+    scaled_error = np.abs((nominal - target) / [0.5, 2.0]).max()  # 1.0 at the start
+    assert scaled_error < 0.2
+
+
+def test_shift_interpolates_and_holds_the_last_input():
+    nominal = np.array([[0.0, 10.0], [1.0, 20.0], [2.0, 40.0]])
+    out = np.empty_like(nominal)
+    shift_inputs(nominal, 0.25, out)
+    np.testing.assert_allclose(out, [[0.25, 12.5], [1.25, 25.0], [2.0, 40.0]])
+
+
+def test_plan_is_deterministic_and_in_bounds():
+    x0 = np.array([5.0, 0.8, 0.25, 7.0, 0.0, 0.0, 0.0, 0.0])
+    a = run_plan(x0, 4)
+    b = run_plan(x0, 4)
+    c = run_plan(x0, 5)
+    np.testing.assert_array_equal(a[2], b[2])
+    assert not np.array_equal(a[2], c[2])
+    assert np.all(np.abs(a[2][:, 0]) <= 1.0) and np.all(np.abs(a[2][:, 1]) <= 5000.0)
+    assert math.isfinite(a[0]) and a[1] == 0
+    np.testing.assert_array_equal(a[3][0], x0)
+
+
+def test_plan_steers_back_from_the_edge():
+    x0 = np.array([5.0, 1.0, 0.25, 7.0, 0.0, 0.0, 0.0, 0.0])
+    cost, _, nominal, states = run_plan(x0, 0)
+    assert nominal[0, 0] < 0.0
+    assert np.abs(states[:, 1]).max() < 1.75
+
+
+def test_plan_stays_finite_for_a_non_finite_state():
+    cost, n_bad, nominal, _ = run_plan(np.full(8, np.nan), 0)
+    assert cost == math.inf and n_bad == 500
+    assert np.all(np.isfinite(nominal))
+
+
+def test_policy_acts_in_bounds_and_deterministically():
+    ctx = PolicyContext(track=TableTrack(straight()))
+    info = {"state": np.array([0.0, 0.3, 0.0, 8.0, 0.0, 0.0, 0.0, 0.0]),
+            "obstacles": np.array([[15.0, 0.0, 0.0, 0.0, 0.0, 2.0, 1.0]]), "v_ref": 8.0}
+    actions = []
+    for _ in range(2):
+        policy = MppiPolicy(ctx)
+        policy.reset(seed=9)
+        actions.append([policy.act(np.zeros(1), info) for _ in range(3)])
+    np.testing.assert_array_equal(actions[0], actions[1])
+    assert np.all(np.abs(actions[0]) <= 1.0)
+    assert policy.last_plan.states.shape == (21, 8)
+    assert policy.last_plan.stats["n_rollouts"] == 500
+    bad = dict(info, state=np.full(8, np.nan))
+    action = policy.act(np.zeros(1), bad)
+    assert np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1.0)
