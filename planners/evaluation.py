@@ -1,0 +1,244 @@
+"""The one loop every policy goes through, and the paper's experiments over policies.
+
+``run_episode`` drives one env episode with one policy and records what the metrics and the
+figures need; ``evaluate`` expands an :class:`EvalConfig` into episodes and runs them,
+serially or in a process pool (same results either way: every episode is seeded and built
+from scratch in its worker).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from ga_drive_env import ENV_ID
+from ga_drive_env.scenarios import get_scenario
+from planners.base import Policy, SupportsPlan
+from planners.context import PolicyContext
+from planners.metrics import episode_metrics
+from planners.registry import make_policy, validate_policy_name
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode of an evaluation: which policy, where, how fast, how slippery, which seed."""
+
+    policy: str
+    scenario: str
+    v_ref: float
+    mu: float
+    seed: int
+    track: str = "urban_lap"
+    time_limit: float | None = None
+
+    def env_kwargs(self) -> dict:
+        """Keywords for ``gym.make``."""
+        return {"scenario": self.scenario, "v_ref": self.v_ref, "mu": self.mu,
+                "track": self.track, "time_limit": self.time_limit}
+
+
+@dataclass
+class EpisodeResult:
+    """What one episode recorded (SI units, layouts of :mod:`ga_drive_env.state`).
+
+    Attributes:
+        spec: the episode's configuration.
+        t: (T + 1,) time [s].
+        states: (T + 1, NX) plant states.
+        inputs: (T, NU) applied input rates [rad/s, N m/s].
+        obstacles: (T + 1, K, 7) obstacle measurements.
+        clearances: (T + 1, K) accurate gaps [m].
+        plan_times: (T,) compute time of each ``act`` [s].
+        stage_costs: (T,) paper stage cost times dt per step [-].
+        plans: predicted states (N + 1, NX) behind each action, or None per step.
+        termination: why the episode ended.
+        metrics: :func:`planners.metrics.episode_metrics` plus the spec's fields.
+        obstacle_names: names of the obstacles in column order.
+    """
+
+    spec: EpisodeSpec
+    t: np.ndarray
+    states: np.ndarray
+    inputs: np.ndarray
+    obstacles: np.ndarray
+    clearances: np.ndarray
+    plan_times: np.ndarray
+    stage_costs: np.ndarray
+    plans: list
+    termination: str
+    metrics: dict
+    obstacle_names: tuple[str, ...] = ()
+
+
+def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | None = None,
+                record_plans: bool = True, frames: list | None = None,
+                frame_every: int = 2) -> EpisodeResult:
+    """Drive one episode; the policy sees only (observation, info).
+
+    Args:
+        env: a ``GaDrive/UrbanLap-v0`` env (wrapped or not).
+        policy: any :class:`planners.base.Policy`.
+        seed: seeds both the env and the policy.
+        spec: recorded in the result (filled from the env when None).
+        record_plans: keep the planned horizon of every step (for figures).
+        frames: when given, rendered rgb frames are appended every ``frame_every`` steps
+            (the env must have ``render_mode="rgb_array"``).
+        frame_every: frame decimation.
+    """
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    policy.reset(seed=seed)
+    shows_plan = isinstance(policy, SupportsPlan)
+    states, obstacles, clearances = [info["state"]], [info["obstacles"]], [info["clearances"]]
+    inputs, plan_times, stage_costs, plans = [], [], [], []
+    while True:
+        start = time.perf_counter()
+        action = policy.act(obs, info)
+        plan_times.append(time.perf_counter() - start)
+        plan = policy.last_plan if shows_plan else None
+        plans.append(plan.states if (plan is not None and record_plans) else None)
+        obs, _, terminated, truncated, info = env.step(action)
+        states.append(info["state"])
+        obstacles.append(info["obstacles"])
+        clearances.append(info["clearances"])
+        inputs.append(info["input"])
+        stage_costs.append(info["stage_cost"])
+        if frames is not None and len(inputs) % frame_every == 0:
+            base.show_plan(None if plan is None else plan.states)
+            frames.append(env.render())
+        if terminated or truncated:
+            break
+    states = np.asarray(states)
+    inputs = np.asarray(inputs)
+    clearances = np.asarray(clearances)
+    spec = spec or EpisodeSpec(policy=type(policy).__name__, scenario=base.scenario.name,
+                               v_ref=base.v_ref, mu=base.mu, seed=seed)
+    metrics = episode_metrics(
+        states=states, inputs=inputs, clearances=clearances, plan_times=np.asarray(plan_times),
+        stage_costs=np.asarray(stage_costs), termination=info["termination"],
+        v_ref=base.v_ref, dt=base.dt, y_bounds=(base.track.bound_low, base.track.bound_high),
+        track=base.track.table(), vehicle_kernel=base.nominal_vehicle.kernel())
+    metrics = {"policy": spec.policy, "scenario": spec.scenario, "track": spec.track,
+               "v_ref": spec.v_ref, "mu": spec.mu, "seed": spec.seed, **metrics}
+    return EpisodeResult(
+        spec=spec, t=np.arange(len(states)) * base.dt, states=states, inputs=inputs,
+        obstacles=np.asarray(obstacles), clearances=clearances,
+        plan_times=np.asarray(plan_times), stage_costs=np.asarray(stage_costs), plans=plans,
+        termination=info["termination"], metrics=metrics,
+        obstacle_names=tuple(o.name for o in base.scenario.obstacles))
+
+
+def run_spec(spec: EpisodeSpec, record_plans: bool = True) -> EpisodeResult:
+    """Build env and policy for ``spec`` from scratch and run it (a process-pool task)."""
+    env = gym.make(ENV_ID, **spec.env_kwargs())
+    policy = make_policy(spec.policy, PolicyContext.from_env(env))
+    try:
+        return run_episode(env, policy, spec.seed, spec=spec, record_plans=record_plans)
+    finally:
+        env.close()
+
+
+SCENARIO_CHOICES = ("lap", "friction", "parked", "traffic")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """An evaluation: the cross product of policies, scenarios, speeds, frictions and seeds.
+
+    ``v_refs`` / ``mus`` of None mean each scenario's paper values (SPEC §6).
+    """
+
+    policies: tuple[str, ...] = ("ga-mpc",)
+    """Policy names (see :func:`planners.registry.policy_names`)."""
+    scenarios: tuple[str, ...] = ("lap",)
+    """Scenario names."""
+    v_refs: tuple[float, ...] | None = (8.0,)
+    """Reference speeds [m/s]; None: the paper's per scenario."""
+    mus: tuple[float, ...] | None = None
+    """Plant frictions [-]; None: the paper's per scenario."""
+    seeds: tuple[int, ...] = (0,)
+    """Seeds; each episode seeds env and policy with it."""
+    track: str = "urban_lap"
+    """Track name or CSV path."""
+    time_limit: float | None = None
+    """Episode time limit [s]; None: the env's default (twice the lap time + 30 s)."""
+    workers: int = 1
+    """Processes for the sweep (1: in this process)."""
+    record_plans: bool = True
+    """Keep each step's planned horizon (needed by the top-view figures)."""
+    extra: dict = field(default_factory=dict, compare=False)
+    """Free-form metadata written to config.json."""
+
+    def __post_init__(self) -> None:
+        if not self.policies:
+            raise ValueError("EvalConfig.policies must name at least one policy")
+        for name in self.policies:
+            validate_policy_name(name)
+        for name in self.scenarios:
+            get_scenario(name)
+        if self.workers < 1:
+            raise ValueError(f"EvalConfig.workers must be >= 1, got {self.workers}")
+        for name, values in (("v_refs", self.v_refs), ("mus", self.mus)):
+            if values is not None and (not values or min(values) < 0 or
+                                       not all(math.isfinite(v) for v in values)):
+                raise ValueError(f"EvalConfig.{name} must be finite values >= 0, got {values}")
+
+    def episodes(self) -> list[EpisodeSpec]:
+        """Every episode of the sweep, in a fixed order."""
+        out = []
+        for scenario in self.scenarios:
+            spec = get_scenario(scenario)
+            for policy in self.policies:
+                for v_ref in self.v_refs or spec.v_refs:
+                    for mu in self.mus or spec.mus:
+                        out.extend(EpisodeSpec(policy, scenario, float(v_ref), float(mu), seed,
+                                               self.track, self.time_limit)
+                                   for seed in self.seeds)
+        return out
+
+
+def evaluate(config: EvalConfig, progress: bool = True) -> list[EpisodeResult]:
+    """Run every episode of ``config``; a tqdm bar counts episodes."""
+    specs = config.episodes()
+    bar = tqdm(total=len(specs), desc="episodes", unit="ep", disable=not progress)
+    results: list[EpisodeResult] = []
+    try:
+        if config.workers == 1:
+            for spec in specs:
+                bar.set_postfix_str(f"{spec.policy} {spec.scenario} v={spec.v_ref:g}")
+                results.append(run_spec(spec, config.record_plans))
+                bar.update()
+        else:
+            with ProcessPoolExecutor(config.workers) as pool:
+                futures = [pool.submit(run_spec, s, config.record_plans) for s in specs]
+                for future in futures:
+                    results.append(future.result())
+                    bar.update()
+    finally:
+        bar.close()
+    return results
+
+
+def summary_rows(results: Sequence[EpisodeResult]) -> list[dict]:
+    """The metrics of each episode, in run order."""
+    return [r.metrics for r in results]
+
+
+def record_frames(spec: EpisodeSpec, frame_every: int = 2) -> tuple[EpisodeResult, list]:
+    """Run ``spec`` with rgb_array rendering; the result and every ``frame_every``-th frame."""
+    env = gym.make(ENV_ID, render_mode="rgb_array", **spec.env_kwargs())
+    policy = make_policy(spec.policy, PolicyContext.from_env(env))
+    frames: list = []
+    try:
+        result = run_episode(env, policy, spec.seed, spec=spec, frames=frames,
+                             frame_every=frame_every)
+    finally:
+        env.close()
+    return result, frames

@@ -1,0 +1,139 @@
+"""Writing an evaluation's results: metrics JSON/CSV, a Markdown summary, the config."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+from planners.evaluation import EpisodeResult, EvalConfig
+from planners.metrics import METRIC_COLUMNS
+
+SUMMARY_COLUMNS = (
+    ("policy", "policy", "{}"), ("scenario", "scenario", "{}"), ("v_ref", "v_ref", "{:g}"),
+    ("mu", "mu", "{:g}"), ("seed", "seed", "{}"), ("completed", "done", "{}"),
+    ("termination", "end", "{}"), ("lap_time_s", "lap [s]", "{:.1f}"),
+    ("mean_speed_mps", "v mean", "{:.2f}"), ("max_abs_y_m", "max|y| [m]", "{:.2f}"),
+    ("time_beyond_bound_s", "t>1.75 [s]", "{:.2f}"),
+    ("min_clearance_m", "clear [m]", "{:.2f}"), ("rms_lat_accel_mps2", "a_y rms", "{:.2f}"),
+    ("closed_loop_cost", "cost", "{:.1f}"), ("plan_time_mean_ms", "plan [ms]", "{:.2f}"),
+)
+"""(metric key, column header, format) of the summary table."""
+
+
+def _json_value(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
+
+
+def format_cell(value, fmt: str) -> str:
+    """A table cell: formatted number, 'yes'/'no' for flags, '-' for NaN, 'inf' for inf."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float) and not math.isfinite(value):
+        return "-" if math.isnan(value) else "inf"
+    return fmt.format(value)
+
+
+def markdown_table(rows: Sequence[dict], columns=SUMMARY_COLUMNS) -> str:
+    """A GitHub Markdown table of ``rows`` with the given (key, header, format) columns."""
+    lines = ["| " + " | ".join(h for _, h, _ in columns) + " |",
+             "|" + "|".join("---" for _ in columns) + "|"]
+    for row in rows:
+        lines.append("| " + " | ".join(format_cell(row[k], f) for k, _, f in columns) + " |")
+    return "\n".join(lines)
+
+
+def write_metrics(results: Sequence[EpisodeResult], out_dir: Path) -> list[Path]:
+    """metrics.json (list of per-episode dicts, with per-obstacle clearances) and metrics.csv."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for r in results:
+        row = {k: _json_value(v) for k, v in r.metrics.items()}
+        row["min_clearance_per_obstacle_m"] = {
+            name or f"obstacle_{i}": _json_value(float(r.clearances[:, i].min()))
+            for i, name in enumerate(r.obstacle_names)}
+        rows.append(row)
+    json_path = out_dir / "metrics.json"
+    json_path.write_text(json.dumps(rows, indent=2))
+    csv_path = out_dir / "metrics.csv"
+    with csv_path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(METRIC_COLUMNS), extrasaction="ignore")
+        writer.writeheader()
+        for r in results:
+            writer.writerow(r.metrics)
+    return [json_path, csv_path]
+
+
+def write_summary(results: Sequence[EpisodeResult], out_dir: Path, title: str) -> Path:
+    """summary.md: the summary table of every episode."""
+    path = out_dir / "summary.md"
+    path.write_text(f"# {title}\n\n{markdown_table([r.metrics for r in results])}\n")
+    return path
+
+
+def write_config(config: EvalConfig, out_dir: Path) -> Path:
+    """config.json: the full evaluation configuration."""
+    path = out_dir / "config.json"
+    path.write_text(json.dumps(asdict(config), indent=2, default=str))
+    return path
+
+
+def write_gif(frames: Sequence, path: Path, fps: float) -> Path:
+    """An animated GIF of rgb frames (Pillow, a matplotlib dependency)."""
+    from PIL import Image
+
+    images = [Image.fromarray(f) for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:], loop=0,
+                   duration=int(round(1000 / fps)))
+    return path
+
+
+PAPER_OUTCOMES = {
+    ("lap", None): "completes, |y| < 1.75 m",
+    ("friction", 0.2): "loses stability",
+    ("friction", 0.3): "violates the road bounds",
+    ("friction", None): "completes within bounds",
+    ("parked", None): "passes, no collision, |y| within bounds",
+    ("traffic", None): "no collision with A, B, C",
+}
+"""What the paper reports per (scenario, plant mu) (sec:res); None: any other value."""
+
+
+def paper_outcome(scenario: str, mu: float) -> str:
+    """The paper's outcome for a scenario at a plant friction."""
+    return PAPER_OUTCOMES.get((scenario, round(mu, 3)), PAPER_OUTCOMES[(scenario, None)])
+
+
+def outcome_text(m: dict) -> str:
+    """A short verdict of one episode: completion or termination, max |y|, clearance."""
+    verdict = "completes" if m["completed"] else m["termination"].replace("_", " ")
+    parts = [verdict, f"max abs y {m['max_abs_y_m']:.2f}"]
+    if m["time_beyond_bound_s"] > 0:
+        parts.append(f"{m['time_beyond_bound_s']:.1f} s beyond 1.75")
+    if math.isfinite(m["min_clearance_m"]):
+        parts.append(f"clear {m['min_clearance_m']:.2f}")
+    return ", ".join(parts)
+
+
+def comparison_table(results: Sequence[EpisodeResult]) -> str:
+    """Markdown: one row per (scenario, v_ref, mu), the paper's outcome and each policy's."""
+    policies = list(dict.fromkeys(r.spec.policy for r in results))
+    rows: dict[tuple, dict[str, list[dict]]] = {}
+    for r in results:
+        key = (r.spec.scenario, r.spec.v_ref, r.spec.mu)
+        rows.setdefault(key, {}).setdefault(r.spec.policy, []).append(r.metrics)
+    lines = ["| scenario | v_ref | mu | paper | " + " | ".join(policies) + " |",
+             "|---|---|---|---|" + "---|" * len(policies)]
+    for (scenario, v_ref, mu), by_policy in rows.items():
+        cells = []
+        for policy in policies:
+            runs = by_policy.get(policy, [])
+            cells.append("<br>".join(outcome_text(m) for m in runs) if runs else "-")
+        lines.append(f"| {scenario} | {v_ref:g} | {mu:g} | {paper_outcome(scenario, mu)} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,100 @@
+import math
+
+import numpy as np
+import pytest
+
+from ga_drive_env.kernels.chs import TrackTable
+from ga_drive_env.state import IX_OMEGA, IX_S, IX_TAU, IX_VX, IX_Y, NX
+from ga_drive_env.vehicle import VehicleParams
+from planners.metrics import (
+    METRIC_COLUMNS,
+    body_accelerations,
+    episode_metrics,
+    plan_time_stats,
+    rms,
+    rms_jerk,
+    time_beyond,
+)
+
+STRAIGHT = TrackTable(1000.0, 1.0, np.zeros(1001), np.zeros(1001))
+P = VehicleParams()
+
+
+def test_rms_and_time_beyond_on_hand_values():
+    assert rms(np.array([3.0, 4.0])) == pytest.approx(math.sqrt(12.5))
+    y = np.array([0.0, 1.8, 2.0, 1.0, -1.9, -1.75])
+    assert time_beyond(y, -1.75, 1.75, 0.05) == pytest.approx(0.15)
+
+
+def test_jerk_of_a_linear_acceleration_ramp():
+    t = np.arange(0, 2, 0.05)
+    acc = np.column_stack([2.0 * t, -1.5 * t])  # jerk (2, -1.5): norm 2.5
+    assert rms_jerk(acc, 0.05) == pytest.approx(2.5)
+
+
+def test_plan_time_stats():
+    stats = plan_time_stats(np.array([0.01, 0.02, 0.03]), 0.05)
+    assert stats["plan_time_mean_ms"] == pytest.approx(20.0)
+    assert stats["plan_time_max_ms"] == pytest.approx(30.0)
+    assert stats["real_time_factor"] == pytest.approx(0.4)
+    assert 28.0 < stats["plan_time_p95_ms"] <= 30.0
+
+
+def test_body_accelerations_of_a_steady_turn_and_a_straight_drive():
+    x = np.zeros((2, NX))
+    x[0, IX_VX] = 10.0
+    x[0, IX_TAU] = 300.0
+    acc = body_accelerations(x, np.zeros((1, 2)), STRAIGHT, P.kernel())
+    assert acc[0, 0] == pytest.approx((2 * 300 / 0.3 - 0.38 * 100) / 1200)
+    assert acc[0, 1] == pytest.approx(0.0)
+    # V_x = 10 m/s, V_y = 0, omega = 0.5 rad/s: the rear slip angle is -1.4 * 0.5 / 10 and
+    # a_y = dV_y/dt + omega V_x = 2 (F_rc + F_fc cos delta) / M with F from eq:GA_model3
+    x[0, IX_OMEGA] = 0.5
+    x[0, IX_TAU] = 0.0
+    acc = body_accelerations(x, np.zeros((1, 2)), STRAIGHT, P.kernel())
+    eps = P.eps0 * math.exp(-10.0)
+    d = P.peak_force
+
+    def pac(a):
+        return -d * math.sin(P.c * math.atan(P.b * a + P.e * (math.atan(P.b * a) - P.b * a)))
+
+    f_f = pac(1.1 * 0.5 / (10 + eps))
+    f_r = pac(-1.4 * 0.5 / (10 + eps))
+    assert acc[0, 1] == pytest.approx(2 * (f_r + f_f) / P.m, rel=1e-9)
+
+
+def test_episode_metrics_of_a_hand_made_trajectory():
+    n = 101  # 100 steps of 0.05 s at 8 m/s with a lateral wobble
+    states = np.zeros((n, NX))
+    states[:, IX_VX] = 8.0
+    states[:, IX_S] = np.arange(n) * 0.4
+    states[:, IX_Y] = 2.0 * np.sin(np.linspace(0, np.pi, n))  # peaks at 2 m
+    clearances = np.column_stack([np.linspace(5, 0.5, n), np.full(n, 3.0)])
+    m = episode_metrics(states=states, inputs=np.tile([0.2, -100.0], (n - 1, 1)),
+                        clearances=clearances, plan_times=np.full(n - 1, 0.002),
+                        stage_costs=np.full(n - 1, 0.1), termination="lap_complete", v_ref=10.0,
+                        dt=0.05, y_bounds=(-1.75, 1.75), track=STRAIGHT,
+                        vehicle_kernel=P.kernel())
+    assert m["completed"] and not m["collided"]
+    assert m["lap_time_s"] == pytest.approx(5.0)
+    assert m["mean_speed_mps"] == pytest.approx(8.0)
+    assert m["rms_speed_error_mps"] == pytest.approx(2.0)
+    assert m["max_abs_y_m"] == pytest.approx(2.0, abs=1e-3)
+    beyond = np.count_nonzero(np.abs(states[1:, IX_Y]) > 1.75) * 0.05
+    assert m["time_beyond_bound_s"] == pytest.approx(beyond) and beyond > 0
+    assert m["min_clearance_m"] == pytest.approx(0.5)
+    assert m["max_steer_rate_radps"] == pytest.approx(0.2)
+    assert m["closed_loop_cost"] == pytest.approx(10.0)
+    assert m["progress_m"] == pytest.approx(40.0)
+    assert m["real_time_factor"] == pytest.approx(0.04)
+    assert set(m) <= set(METRIC_COLUMNS)
+
+
+def test_collision_is_not_completion():
+    states = np.zeros((3, NX))
+    states[:, IX_VX] = 5.0
+    m = episode_metrics(states=states, inputs=np.zeros((2, 2)), clearances=np.full((3, 1), -0.1),
+                        plan_times=np.zeros(2), stage_costs=np.zeros(2), termination="collision",
+                        v_ref=5.0, dt=0.05, y_bounds=(-1.75, 1.75), track=STRAIGHT,
+                        vehicle_kernel=P.kernel())
+    assert m["collided"] and not m["completed"] and math.isnan(m["lap_time_s"])
