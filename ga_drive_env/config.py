@@ -35,6 +35,8 @@ class EnvConfig:
     """``"rate"``: action = [d(delta)/dt, d(tau)/dt]; ``"absolute"``: [delta, tau] targets."""
     randomize: bool = False
     """Randomise start abscissa, offset, speed and obstacle placement at reset (for RL)."""
+    v_ref_range: tuple[float, float] | None = None
+    """Draw v_ref uniformly from this range at each reset (for RL) [m/s]."""
     n_preview: int = 10
     """Curvature preview points in the observation [-]."""
     preview_spacing: float = 3.0
@@ -62,6 +64,10 @@ class EnvConfig:
             fail("laps", "> 0", self.laps)
         if self.time_limit is not None and not self.time_limit > 0:
             fail("time_limit", "> 0 s", self.time_limit)
+        if self.v_ref_range is not None and not (
+                len(self.v_ref_range) == 2 and 0 <= self.v_ref_range[0] <= self.v_ref_range[1]
+                and math.isfinite(self.v_ref_range[1])):
+            fail("v_ref_range", "(low, high) with 0 <= low <= high", self.v_ref_range)
         if self.action_mode not in ACTION_MODES:
             fail("action_mode", f"one of {ACTION_MODES}", self.action_mode)
         if self.n_preview < 0 or self.n_obstacles_observed < 0:

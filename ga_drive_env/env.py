@@ -57,7 +57,7 @@ class UrbanLapEnv(gym.Env):
     ## Starting state
     On the centreline at the scenario's start abscissa, heading along the road, at ``v_ref``,
     with the torque that balances drag. ``randomize=True`` perturbs start, offset, speed and
-    obstacle placements from the seeded ``np_random``.
+    obstacle placements from the seeded ``np_random``; ``v_ref_range`` draws v_ref.
 
     ## Episode end
     Terminated on ``collision`` (accurate ellipse gap < 0), ``off_road`` (|y| beyond half the
@@ -102,9 +102,7 @@ class UrbanLapEnv(gym.Env):
                                                    self._table.theta.shape[0]))
         self._xy.setflags(write=False)
         self._reward = RewardModel(self.config, self.nominal_vehicle, self.track)
-        lap_time = self.config.laps * self.track.length / max(self.v_ref, 1.0)
-        self.time_limit = (2.0 * lap_time + 30.0 if self.config.time_limit is None
-                           else self.config.time_limit)
+        self.time_limit = self._time_limit()
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         self.observation_space = observation_space(self.config.n_preview,
@@ -125,11 +123,20 @@ class UrbanLapEnv(gym.Env):
         self._trail: list[tuple[float, float]] = []
         self._renderer = None
 
+    def _time_limit(self) -> float:
+        """The configured time limit, else twice the lap time at v_ref plus 30 s [s]."""
+        if self.config.time_limit is not None:
+            return self.config.time_limit
+        return 2.0 * self.config.laps * self.track.length / max(self.v_ref, 1.0) + 30.0
+
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; the same seed gives the same episode."""
         super().reset(seed=seed)
         rng = self.np_random
+        if self.config.v_ref_range is not None:
+            self.v_ref = float(rng.uniform(*self.config.v_ref_range))
+            self.time_limit = self._time_limit()
         s0 = self.scenario.start_s
         y0 = 0.0
         v0 = self.v_ref

@@ -9,6 +9,7 @@ from scratch in its worker).
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -216,7 +217,9 @@ def evaluate(config: EvalConfig, progress: bool = True) -> list[EpisodeResult]:
                 results.append(run_spec(spec, config.record_plans))
                 bar.update()
         else:
-            with ProcessPoolExecutor(config.workers) as pool:
+            # spawn, not fork: numba's OpenMP threads may already run in this process
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(config.workers, mp_context=context) as pool:
                 futures = [pool.submit(run_spec, s, config.record_plans) for s in specs]
                 for future in futures:
                     results.append(future.result())

@@ -1,4 +1,5 @@
-"""Policies by name: ``ga-mpc``, ``mppi``, ``pure-pursuit``, ``ppo:PATH`` / ``sac:PATH``.
+"""Policies by name: ``ga-mpc``, ``mppi``, ``pure-pursuit``, ``ppo`` (the shipped model),
+``ppo:PATH`` / ``sac:PATH`` (any SB3 zip).
 
 A dict from name to factory; ``"algo:PATH"`` strings are parsed here and nowhere else.
 """
@@ -29,10 +30,17 @@ def _pure_pursuit(context: PolicyContext) -> Policy:
     return PurePursuitPolicy(context)
 
 
+def _shipped_ppo(context: PolicyContext) -> Policy:
+    from planners.rl import Sb3Policy, shipped_model_path
+
+    return Sb3Policy.load(shipped_model_path(), context, algorithm="ppo")
+
+
 POLICIES: dict[str, Callable[[PolicyContext], Policy]] = {
     "ga-mpc": _ga_mpc,
     "mppi": _mppi,
     "pure-pursuit": _pure_pursuit,
+    "ppo": _shipped_ppo,
 }
 RL_ALGORITHMS = ("ppo", "sac")
 
