@@ -47,8 +47,12 @@ class EnvConfig:
     """Obstacles farther than this along the road are not observed [m]."""
     progress_weight: float = 1.0
     """Reward per metre of progress along the centreline [1/m]."""
-    cost_scale: float = 0.05
-    """Reward per unit of the paper's stage cost times dt [-]."""
+    cost_scale: float = 2.0
+    """Reward per unit of the paper's stage cost times dt [-].
+
+    Progress pays 1 per metre, so with the speed weight w4 = 1 the reward-optimal cruise is
+    v_ref + 1 / (cost_scale * w4) = v_ref + 0.5 m/s: the progress term keeps an agent from
+    learning to stop, the cost term from racing."""
     terminal_penalty: float = 50.0
     """Reward subtracted on collision, leaving the road or losing control [-]."""
 

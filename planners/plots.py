@@ -228,8 +228,12 @@ def compute_time(results: Sequence[EpisodeResult], period: float = 0.05):
     return fig
 
 
-def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path) -> list[Path]:
-    """Save the figures that fit the scenarios present; returns the PNG paths."""
+def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
+                  top_views: bool = True) -> list[Path]:
+    """Save the figures that fit the scenarios present; returns the PNG paths.
+
+    ``top_views=False`` skips the one-per-episode top views (the comparison figures stay).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
 
@@ -238,7 +242,7 @@ def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path)
         fig.savefig(path, bbox_inches="tight")
         written.append(path)
 
-    for r in results:
+    for r in results if top_views else ():
         s = r.spec
         save(top_view(r, track), f"top_{s.scenario}_{s.policy}_v{s.v_ref:g}_mu{s.mu:g}"
                                  f"_seed{s.seed}.png".replace(":", "-").replace("/", "-"))

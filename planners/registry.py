@@ -1,4 +1,6 @@
-"""Policies by name: ``ga-mpc``, ``mppi``, ``pure-pursuit``, ``ppo`` (the shipped model),
+"""Policies by name, for scripts.
+
+Names: ``ga-mpc``, ``mppi``, ``pure-pursuit``, ``ppo`` (the shipped model), and
 ``ppo:PATH`` / ``sac:PATH`` (any SB3 zip).
 
 A dict from name to factory; ``"algo:PATH"`` strings are parsed here and nowhere else.

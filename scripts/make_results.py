@@ -1,0 +1,97 @@
+"""Produce docs/results.md, its figures and the README's results block.
+
+    python -m scripts.make_results --workers 2
+
+Runs the paper's four experiments (lap, friction, parked, traffic at the paper's speeds and
+frictions) for ga-mpc, mppi and pure-pursuit, and for the shipped PPO policy when the rl
+extra is installed; hand-written discussion comes from docs/discussion.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from ga_drive_env.scenarios import SCENARIO_NAMES
+from ga_drive_env.track import Track
+from planners.evaluation import EvalConfig, evaluate
+from planners.plots import write_figures
+from planners.report import write_metrics, write_summary
+from planners.results_doc import (
+    readme_block,
+    replace_readme_block,
+    results_markdown,
+    write_results_doc,
+)
+
+
+def available_policies() -> tuple[str, ...]:
+    """The compared policies; the shipped PPO policy only when SB3 and the model are here."""
+    names = ["ga-mpc", "mppi", "pure-pursuit"]
+    try:
+        import stable_baselines3  # noqa: F401
+
+        from planners.rl import shipped_model_path
+
+        if shipped_model_path().exists():
+            names.append("ppo")
+    except ImportError:
+        pass
+    return tuple(names)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    p = argparse.ArgumentParser(prog="make_results", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seeds", nargs="+", type=int, default=[0])
+    p.add_argument("--policy", nargs="+", help="default: every available policy")
+    p.add_argument("--docs", type=Path, default=Path("docs"))
+    p.add_argument("--readme", type=Path, default=Path("README.md"))
+    args = p.parse_args(argv)
+    command = "python -m scripts.make_results " + shlex.join(
+        sys.argv[1:] if argv is None else list(argv))
+    policies = tuple(args.policy) if args.policy else available_policies()
+    config = EvalConfig(policies=policies, scenarios=SCENARIO_NAMES, v_refs=None,
+                        seeds=tuple(args.seeds), workers=args.workers)
+    results = evaluate(config)
+    data_dir = args.docs / "results"
+    write_metrics(results, data_dir)
+    write_summary(results, data_dir, "ga-drive results")
+    track = Track.urban_lap()
+    figures: dict[str, str] = {}
+    for policy in policies:
+        own = [r for r in results if r.spec.policy == policy]
+        folder = args.docs / "figures" / policy.replace(":", "-")
+        write_figures(own, track, folder, top_views=policy == "ga-mpc")
+    base = "figures/ga-mpc"
+    figures = {
+        "GA-MPC, full lap at 8 m/s (paper fig:res_7)": f"{base}/top_lap_ga-mpc_v8_mu0.7_seed0.png",
+        "GA-MPC, y, V_x, delta, tau along the lap at 4 and 8 m/s (fig:res_8)":
+            f"{base}/signals_lap.png",
+        "GA-MPC, friction sweep at turns 1 and 2 (fig:res_10t)": f"{base}/friction_turns.png",
+        "GA-MPC, parked car at 4, 8, 12, 18 m/s (fig:res_12)": f"{base}/parked_speeds.png",
+        "GA-MPC, traffic frames (fig:res_13)": f"{base}/traffic_frames_ga-mpc_seed0.png",
+        "GA-MPC, compute time per step (fig:res_14)": f"{base}/compute_time.png",
+        **{f"{p}, traffic frames": f"figures/{p}/traffic_frames_{p}_seed0.png"
+           for p in policies if p != "ga-mpc"},
+    }
+    discussion_path = args.docs / "discussion.md"
+    discussion = discussion_path.read_text() if discussion_path.exists() else ""
+    highway = args.docs / "highway" / "results.md"
+    extra = [highway.read_text().replace("](", "](highway/")] if highway.exists() else []
+    write_results_doc(args.docs / "results.md",
+                      results_markdown(results, command, figures, discussion, extra))
+    block = readme_block(results, "docs/" + f"{base}/top_traffic_ga-mpc_v8_mu0.7_seed0.png",
+                         command)
+    args.readme.write_text(replace_readme_block(args.readme.read_text(), block))
+    print(f"wrote {args.docs / 'results.md'} and the README's results block")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
