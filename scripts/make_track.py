@@ -12,14 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ga_drive_env.track import (
-    DATA_DIR,
-    SURVEY_SEED,
-    URBAN_LAP_KNOTS_CSV,
-    URBAN_LAP_SURVEY_CSV,
-    Track,
-    synthesise_survey,
-)
+from ga_drive_env.track import DATA_DIR, URBAN_LAP_KNOTS_CSV, URBAN_LAP_SURVEY_CSV, Track
+from ga_drive_env.urban_lap import SURVEY_SEED, synthesise_survey
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -9,16 +9,8 @@ import pickle
 import numpy as np
 import pytest
 
-from ga_drive_env.track import (
-    EARTH_RADIUS,
-    URBAN_LAP_DESIGN,
-    URBAN_LAP_KNOTS_CSV,
-    Track,
-    _wrap_angle,
-    load_track,
-    synthesise_survey,
-    urban_lap_centreline,
-)
+from ga_drive_env.track import EARTH_RADIUS, URBAN_LAP_KNOTS_CSV, Track, _wrap_angle, load_track
+from ga_drive_env.urban_lap import URBAN_LAP_DESIGN, synthesise_survey, urban_lap_centreline
 
 
 def knot_arrays(track: Track) -> dict:
