@@ -29,7 +29,8 @@ from ga_drive_env.obstacles import NO
 from ga_drive_env.state import NU, NX
 from planners.base import Plan
 from planners.context import PolicyContext
-from planners.ga_kernels import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams, plan
+from planners.ga_kernels import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
+from planners.ga_kernels import plan as ga_plan
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,14 @@ def parse_info(info: StepInfo) -> tuple[np.ndarray, np.ndarray, float]:
     return state, obstacles, float(info["v_ref"])
 
 
+def shift_ramp(genes: np.ndarray, fraction: float) -> np.ndarray:
+    """The ramp ``a i + b`` re-based ``fraction`` of a horizon step later: b += a fraction."""
+    shifted = np.array(genes, dtype=np.float64)
+    shifted[IG_B1] += shifted[IG_A1] * fraction
+    shifted[IG_B2] += shifted[IG_A2] * fraction
+    return shifted
+
+
 def ramp_at(genes: np.ndarray, index: float) -> np.ndarray:
     """(NU,) input of the ramp ``a i + b`` at a (fractional) step ``index`` [rad/s, N m/s]."""
     return np.array([genes[IG_A1] * index + genes[IG_B1], genes[IG_A2] * index + genes[IG_B2]])
@@ -159,26 +168,31 @@ class GaMpcPolicy:
         self._previous = np.zeros(NG)
         self._last_plan: Plan | None = None
         self._n_fallbacks = 0
+        self._n_plans = 0
 
     @property
     def last_plan(self) -> Plan | None:
         """The plan behind the latest action, or None before the first."""
         return self._last_plan
 
+    @property
+    def stats(self) -> dict[str, float]:
+        """Counters since the last reset: plans run and fallbacks taken."""
+        return {"n_plans": float(self._n_plans), "n_fallbacks": float(self._n_fallbacks)}
+
     def plan(self, state: np.ndarray, obstacles: np.ndarray, v_ref: float) -> Plan:
         """Run one GA plan from ``state`` and return it (``inputs[0]`` is the applied input)."""
         cfg = self.config
         previous = self._previous.copy()
-        if cfg.shift_previous and self._last_plan is not None:
-            shift = self.context.dt / cfg.dt
-            previous[IG_B1] += previous[IG_A1] * shift
-            previous[IG_B2] += previous[IG_A2] * shift
+        if cfg.shift_previous:
+            previous = shift_ramp(previous, self.context.dt / cfg.dt)
         best = np.empty(NG)
         states = np.empty((cfg.n_steps + 1, NX))
         inputs = np.empty((cfg.n_steps, NU))
         history = np.empty(cfg.n_gen)
-        cost, n_nonfinite = plan(state, v_ref, obstacles, previous, self._gp, self._table,
-                                 self._vp, self._cp, self._rng, best, states, inputs, history)
+        cost, n_nonfinite = ga_plan(state, v_ref, obstacles, previous, self._gp, self._table,
+                                    self._vp, self._cp, self._rng, best, states, inputs, history)
+        self._n_plans += 1
         stats = {"generations": float(cfg.n_gen), "best_cost": float(cost),
                  "best_fitness": 1.0 / cost if math.isfinite(cost) and cost > 0 else 0.0,
                  "first_generation_cost": float(history[0]),

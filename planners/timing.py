@@ -1,0 +1,181 @@
+"""Plan throughput of the sampling planners at their default sizes (SPEC §8; a benchmark).
+
+:func:`time_plans` times the one-call plan kernel of GA-MPC (50 x 10 candidates, 20 steps of
+0.12 s, 40 model steps each) or MPPI (500 samples), and splits the time between the rollouts
+(:func:`planners.ga_kernels.evaluate_population`, model and cost) and the rest (population
+bookkeeping, random draws, obstacle prediction, the returned plan's states). The GA's split
+times its 10 evaluations alone, on the same state and a representative population.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numba
+import numpy as np
+
+from ga_drive_env.cost import CostWeights
+from ga_drive_env.obstacles import NO
+from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, NU, NX
+from ga_drive_env.track import Track
+from ga_drive_env.vehicle import VehicleParams
+from planners.ga_kernels import NG, evaluate_population, initial_population, plan, population_inputs
+from planners.ga_mpc import GAConfig
+from planners.mppi import MPPIConfig, mppi_plan
+
+PLANNERS = ("ga-mpc", "mppi")
+
+
+@dataclass(frozen=True)
+class PlanTiming:
+    """Measured plan throughput.
+
+    Attributes:
+        planner: ``"ga-mpc"`` or ``"mppi"``.
+        n_threads: numba threads used.
+        n_plans: plans timed.
+        plans_per_s: throughput [1/s].
+        ms_per_plan: mean time per plan [ms].
+        rollout_ms: of which rollouts and cost [ms].
+        bookkeeping_ms: of which everything else [ms].
+        n_rollouts: trajectories per plan [-].
+        v: speed of the timed state [m/s].
+    """
+
+    planner: str
+    n_threads: int
+    n_plans: int
+    plans_per_s: float
+    ms_per_plan: float
+    rollout_ms: float
+    bookkeeping_ms: float
+    n_rollouts: int
+    v: float
+
+    def as_dict(self) -> dict:
+        """The fields as a plain dict, for JSON."""
+        return asdict(self)
+
+
+def _best_of(fn, n_plans: int, repeats: int) -> float:
+    """Smallest mean time of ``fn`` over ``repeats`` batches of ``n_plans`` calls [s]."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n_plans):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / n_plans)
+    return best
+
+
+def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | None = None,
+               v: float = 8.0, track: Track | None = None, repeats: int = 3,
+               seed: int = 0) -> PlanTiming:
+    """Plans per second of one planner at default sizes, on a straight of the urban lap.
+
+    Args:
+        planner: ``"ga-mpc"`` or ``"mppi"``.
+        n_plans: plans per timed batch.
+        n_threads: numba threads (None: numba's default, all cores); restored afterwards.
+        v: speed of the state planned from, on the centreline at s = 0 [m/s].
+        track: the road (default the urban lap).
+        repeats: batches; the fastest counts (least disturbed by other load).
+        seed: seed of the planner's generator.
+
+    Returns:
+        The timing, with the rollout/bookkeeping split.
+    """
+    if planner not in PLANNERS:
+        raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
+    track = Track.urban_lap() if track is None else track
+    table = track.table()
+    vehicle = VehicleParams()
+    weights = CostWeights()
+    cp = weights.kernel(vehicle, (float(track.bound_low), float(track.bound_high)))
+    vp = vehicle.kernel()
+    x0 = np.zeros(NX)
+    x0[IX_S] = 0.0
+    x0[IX_PSI] = float(track.heading(0.0))
+    x0[IX_VX] = v
+    x0[IX_TAU] = 5.0
+    obstacles = np.zeros((0, NO))
+    previous_threads = numba.get_num_threads()
+    if n_threads is not None:
+        numba.set_num_threads(n_threads)
+    try:
+        if planner == "ga-mpc":
+            total, rollout_s, n_rollouts = _time_ga(x0, obstacles, table, vp, cp, n_plans,
+                                                    repeats, seed)
+        else:
+            total, rollout_s, n_rollouts = _time_mppi(x0, obstacles, table, vp, cp, n_plans,
+                                                      repeats, seed)
+        used = numba.get_num_threads()
+    finally:
+        numba.set_num_threads(previous_threads)
+    return PlanTiming(planner=planner, n_threads=used, n_plans=n_plans,
+                      plans_per_s=1.0 / total, ms_per_plan=1e3 * total,
+                      rollout_ms=1e3 * rollout_s, bookkeeping_ms=1e3 * (total - rollout_s),
+                      n_rollouts=n_rollouts, v=v)
+
+
+def _time_ga(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
+    cfg = GAConfig()
+    g = cfg.kernel()
+    rng = np.random.default_rng(seed)
+    previous = np.zeros(NG)
+    best = np.empty(NG)
+    states = np.empty((cfg.n_steps + 1, NX))
+    inputs = np.empty((cfg.n_steps, NU))
+    history = np.empty(cfg.n_gen)
+
+    def one_plan():
+        plan(x0, x0[IX_VX], obstacles, previous, g, table, vp, cp, rng, best, states, inputs,
+             history)
+        previous[:] = best
+
+    genes = np.empty((cfg.n_pop, NG))
+    initial_population(previous, g, np.random.default_rng(seed), genes)
+    pop_inputs = np.empty((cfg.n_pop, cfg.n_steps, NU))
+    population_inputs(genes, cfg.n_steps, pop_inputs)
+    predictions = np.empty((cfg.n_steps + 1, 0, NO))
+    costs = np.empty(cfg.n_pop)
+
+    def evaluations():
+        for gen in range(cfg.n_gen):
+            evaluate_population(x0, pop_inputs, 0 if gen == 0 else 1, x0[IX_VX], predictions,
+                                g.model_dt, g.n_sub, table, vp, cp, costs)
+
+    one_plan()
+    evaluations()  # compile and warm up
+    total = _best_of(one_plan, n_plans, repeats)
+    rollout_s = _best_of(evaluations, n_plans, repeats)
+    return total, min(rollout_s, total), cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1)
+
+
+def _time_mppi(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
+    cfg = MPPIConfig()
+    m = cfg.kernel()
+    rng = np.random.default_rng(seed)
+    nominal = np.zeros((cfg.n_steps, NU))
+    states = np.empty((cfg.n_steps + 1, NX))
+    history = np.empty(cfg.n_iter)
+
+    def one_plan():
+        mppi_plan(x0, x0[IX_VX], obstacles, nominal, m, table, vp, cp, rng, states, history)
+
+    samples = np.random.default_rng(seed).normal(size=(cfg.n_samples, cfg.n_steps, NU))
+    samples *= np.array(cfg.sigma)
+    predictions = np.empty((cfg.n_steps + 1, 0, NO))
+    costs = np.empty(cfg.n_samples)
+
+    def evaluations():
+        for _ in range(cfg.n_iter):
+            evaluate_population(x0, samples, 0, x0[IX_VX], predictions, m.model_dt, m.n_sub,
+                                table, vp, cp, costs)
+
+    one_plan()
+    evaluations()
+    total = _best_of(one_plan, n_plans, repeats)
+    rollout_s = _best_of(evaluations, n_plans, repeats)
+    return total, min(rollout_s, total), cfg.n_samples * cfg.n_iter

@@ -1,0 +1,68 @@
+"""The planner's model (RK4 at 0.06 s) against the plant (RK4 at 0.01 s) over a horizon.
+
+Same equations and the same nominal friction on both sides, so the difference is the
+integration error of the planner's coarser step. Measured over the 2.4 s horizon (20 x 0.12 s)
+on the cases below: at most 3.2 cm in s, 0.84 cm in y, 0.67 mrad in psi and 1.6 cm/s in V_x,
+all in the 18 m/s full-braking case (it ends near 2.6 m/s, where the stiff tyres make the
+sub-stepping switch within a step); every other case stays below 0.1 mm and 0.1 mm/s. The
+asserted bounds (5 cm, 2 cm, 2 mrad, 3 cm/s) are those worst figures rounded up: a regression
+in the model or the sub-stepping shows, and 5 cm of prediction error on a 3.5 m corridor is
+harmless to the planner.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from ga_drive_env.kernels.chs import TrackTable
+from ga_drive_env.kernels.vehicle import rollout
+from ga_drive_env.vehicle import VehicleParams
+from planners.ga_kernels import candidate_inputs
+
+VP = VehicleParams().kernel()
+# bounds [m, m, rad, m/s] on |s|, |y|, |psi|, |V_x| errors over the horizon
+BOUNDS = np.array([0.05, 0.02, 2e-3, 0.03])
+
+
+def straight(length=2000.0, n=4001):
+    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+
+
+def circle(radius, n=4001):
+    length = 2 * math.pi * radius
+    s = np.linspace(0.0, length, n)
+    return TrackTable(length, length / (n - 1), s / radius + math.pi / 2, np.full(n, 1 / radius))
+
+
+CASES = {
+    "straight, 8 m/s, steering ramp": (straight(), 0.0, [0, 0, 0, 8, 0, 0, 0, 100],
+                                       [0.02, 0.1, 0, 0]),
+    "turn 1 radius, 8 m/s": (circle(9.2), math.pi / 2, [0, 0, 0, 8, 0, 0.8, 0.25, 100],
+                             [-0.01, 0.1, -50, 0]),
+    "turn 2 radius, 4 m/s": (circle(5.3), math.pi / 2, [0, 0, 0, 4, 0, 0.7, 0.4, 50],
+                             [0.0, 0.05, 0, 200]),
+    "18 m/s, full braking": (straight(), 0.0, [0, 0, 0, 18, 0, 0, 0, 0], [0.0, 0.05, 0, -5000]),
+    "from rest, wheels steered": (straight(), 0.0, [0, 0, 0, 0, 0, 0, 0.4, 0], [0, 0, 0, 3000]),
+}
+
+
+def prediction_error(track, psi0, x0, genes):
+    x0 = np.array(x0, dtype=float)
+    x0[2] += psi0
+    inputs = np.empty((20, 2))
+    candidate_inputs(np.array(genes, dtype=float), 20, inputs)
+    inputs = np.clip(inputs, [-1.0, -5000.0], [1.0, 5000.0])
+    model = np.empty((21, 8))
+    plant = np.empty((21, 8))
+    work = np.empty((5, 8))
+    rollout(x0, inputs, 0.06, 2, track, VP, model, work)  # the planner: 0.06 s, 2 per step
+    rollout(x0, inputs, 0.01, 12, track, VP, plant, work)  # the plant: 0.01 s
+    return np.abs(model - plant)[:, :4].max(axis=0), plant
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_planner_model_tracks_the_plant_over_the_horizon(name):
+    error, plant = prediction_error(*CASES[name])
+    assert np.all(np.isfinite(plant))
+    assert np.all(error < BOUNDS), f"{name}: errors {error} exceed {BOUNDS}"
