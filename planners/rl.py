@@ -17,7 +17,9 @@ import gymnasium as gym
 import numpy as np
 
 from ga_drive_env import ENV_ID
+from ga_drive_env.action import MODE_ABSOLUTE, action_for_rates, input_rates, rate_scale
 from ga_drive_env.info import StepInfo
+from ga_drive_env.state import IX_DELTA, IX_TAU
 from planners.context import PolicyContext
 
 ALGORITHMS = ("ppo", "sac")
@@ -42,28 +44,52 @@ def _algorithm_class(name: str):
 
 
 class Sb3Policy:
-    """A loaded SB3 model behind the :class:`planners.base.Policy` protocol."""
+    """A loaded SB3 model behind the :class:`planners.base.Policy` protocol.
 
-    def __init__(self, model, context: PolicyContext) -> None:
+    A model trained with ``action_mode="absolute"`` (the training default: [delta, tau]
+    targets explore far better than rates) drives an env in any mode: its targets are turned
+    into the rates that the env's absolute mode would apply, then into the env's action.
+    """
+
+    def __init__(self, model, context: PolicyContext, trained_mode: str = "rate") -> None:
         self.model = model
         self.context = context
+        self.trained_mode = trained_mode
 
     @classmethod
     def load(cls, path: str | Path, context: PolicyContext, algorithm: str = "ppo"
              ) -> Sb3Policy:
-        """Load ``path`` (an SB3 ``.zip``); ValueError naming the path if it does not exist."""
+        """Load ``path`` (an SB3 ``.zip``); ValueError naming the path if it does not exist.
+
+        The action mode it was trained in is read from ``config.json`` beside the zip
+        (written by :func:`train`); without one, ``"rate"`` is assumed.
+        """
         path = Path(path)
         if not path.is_file():
             raise ValueError(f"policy model file {str(path)!r} does not exist")
-        return cls(_algorithm_class(algorithm).load(path, device="cpu"), context)
+        config = path.parent / "config.json"
+        mode = json.loads(config.read_text()).get("action_mode", "rate") \
+            if config.exists() else "rate"
+        return cls(_algorithm_class(algorithm).load(path, device="cpu"), context, mode)
 
     def reset(self, *, seed: int | None = None) -> None:
         """Deterministic actions need no state; ``seed`` is unused."""
 
     def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
-        """The model's deterministic action, clipped to the action box."""
+        """The model's deterministic action in the env's mode, inside the action box."""
         action, _ = self.model.predict(obs, deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
+        action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        ctx = self.context
+        if self.trained_mode == ctx.action_mode:
+            return action.astype(np.float32)
+        veh, x = ctx.vehicle, info["state"]
+        if self.trained_mode == "absolute":
+            u = np.empty(2)
+            input_rates(action[0], action[1], MODE_ABSOLUTE, x[IX_DELTA], x[IX_TAU], ctx.dt,
+                        veh.kernel(), u)
+        else:
+            u = action * rate_scale(veh)
+        return action_for_rates(u, x, ctx.action_mode, ctx.dt, veh).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -84,6 +110,10 @@ class TrainConfig:
     """v_ref drawn per episode [m/s]."""
     randomize: bool = True
     """Random start, offset, speed and obstacle placements per episode."""
+    action_mode: str = "absolute"
+    """Env action mode while training; ``Sb3Policy`` converts for any env mode."""
+    normalize_reward: bool = True
+    """Scale rewards by a running return std (VecNormalize, observations untouched)."""
     seed: int = 0
     """Seed of the envs and the agent."""
     eval_freq: int = 25_000
@@ -111,6 +141,9 @@ class TrainConfig:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f"TrainConfig.algorithm must be one of {ALGORITHMS}, "
                              f"got {self.algorithm!r}")
+        if self.action_mode not in ("rate", "absolute"):
+            raise ValueError(f"TrainConfig.action_mode must be 'rate' or 'absolute', "
+                             f"got {self.action_mode!r}")
         if self.vec_env not in ("dummy", "subproc"):
             raise ValueError(f"TrainConfig.vec_env must be 'dummy' or 'subproc', "
                              f"got {self.vec_env!r}")
@@ -125,7 +158,8 @@ def make_training_env(cfg: TrainConfig, rank: int, monitor_dir: Path | None = No
     from stable_baselines3.common.monitor import Monitor
 
     env = gym.make(ENV_ID, scenario=cfg.scenarios[rank % len(cfg.scenarios)],
-                   randomize=cfg.randomize, v_ref_range=cfg.v_ref_range)
+                   randomize=cfg.randomize, v_ref_range=cfg.v_ref_range,
+                   action_mode=cfg.action_mode)
     filename = None if monitor_dir is None else str(monitor_dir / f"env{rank}")
     env = Monitor(env, filename)
     env.reset(seed=cfg.seed + rank)
@@ -159,7 +193,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     """Train ``cfg.algorithm``; keeps the best model by periodic evaluation, writes curves."""
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     from planners.rl_progress import TqdmCallback, plot_learning_curve
 
@@ -169,7 +203,11 @@ def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     factories = [_EnvFactory(cfg, i, monitor_dir) for i in range(cfg.n_envs)]
     vec = (SubprocVecEnv(factories) if cfg.vec_env == "subproc" else DummyVecEnv(factories))
     vec.seed(cfg.seed)
-    eval_env = Monitor(gym.make(ENV_ID, scenario="lap", v_ref=8.0))
+    eval_env = DummyVecEnv([lambda: Monitor(gym.make(ENV_ID, scenario="lap", v_ref=8.0,
+                                                     action_mode=cfg.action_mode))])
+    if cfg.normalize_reward:  # the eval env is wrapped too, unnormalised, for SB3's sync
+        vec = VecNormalize(vec, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+        eval_env = VecNormalize(eval_env, norm_obs=False, norm_reward=False, training=False)
     algo = _algorithm_class(cfg.algorithm)
     kwargs = {"learning_rate": cfg.learning_rate, "gamma": cfg.gamma,
               "batch_size": cfg.batch_size, "seed": cfg.seed, "device": "cpu", "verbose": 0,

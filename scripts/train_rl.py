@@ -25,6 +25,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--vec-env", choices=["dummy", "subproc"], default=defaults.vec_env)
     p.add_argument("--scenarios", nargs="+", default=list(defaults.scenarios))
     p.add_argument("--v-ref-range", nargs=2, type=float, default=list(defaults.v_ref_range))
+    p.add_argument("--action-mode", choices=["rate", "absolute"], default=defaults.action_mode)
     p.add_argument("--seed", type=int, default=defaults.seed)
     p.add_argument("--eval-freq", type=int, default=defaults.eval_freq)
     p.add_argument("--checkpoint-freq", type=int, default=defaults.checkpoint_freq)
@@ -37,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg = TrainConfig(algorithm=args.algorithm, total_timesteps=args.timesteps,
                           n_envs=args.n_envs, vec_env=args.vec_env,
                           scenarios=tuple(args.scenarios), v_ref_range=tuple(args.v_ref_range),
-                          seed=args.seed, eval_freq=args.eval_freq,
+                          action_mode=args.action_mode, seed=args.seed, eval_freq=args.eval_freq,
                           checkpoint_freq=args.checkpoint_freq, n_steps=args.n_steps,
                           out=args.out, extra={"command": command})
     except ValueError as err:
