@@ -191,12 +191,14 @@ class TrainResult:
 
 def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     """Train ``cfg.algorithm``; keeps the best model by periodic evaluation, writes curves."""
+    import torch
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     from planners.rl_progress import TqdmCallback, plot_learning_curve
 
+    torch.set_num_threads(1)  # small MLPs: threads only add contention on 2 cores
     out = Path(cfg.out)
     monitor_dir = out / "monitor"
     monitor_dir.mkdir(parents=True, exist_ok=True)

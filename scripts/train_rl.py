@@ -28,6 +28,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--action-mode", choices=["rate", "absolute"], default=defaults.action_mode)
     p.add_argument("--seed", type=int, default=defaults.seed)
     p.add_argument("--eval-freq", type=int, default=defaults.eval_freq)
+    p.add_argument("--n-eval-episodes", type=int, default=defaults.n_eval_episodes)
     p.add_argument("--checkpoint-freq", type=int, default=defaults.checkpoint_freq)
     p.add_argument("--n-steps", type=int, default=defaults.n_steps, help="PPO rollout per env")
     p.add_argument("--out", default=defaults.out)
@@ -39,6 +40,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                           n_envs=args.n_envs, vec_env=args.vec_env,
                           scenarios=tuple(args.scenarios), v_ref_range=tuple(args.v_ref_range),
                           action_mode=args.action_mode, seed=args.seed, eval_freq=args.eval_freq,
+                          n_eval_episodes=args.n_eval_episodes,
                           checkpoint_freq=args.checkpoint_freq, n_steps=args.n_steps,
                           out=args.out, extra={"command": command})
     except ValueError as err:

@@ -15,7 +15,8 @@ from scripts import train_rl  # noqa: E402
 
 def test_training_smoke_run_writes_a_loadable_model(tmp_path):
     assert train_rl.main(["--timesteps", "2048", "--n-envs", "2", "--n-steps", "512",
-                          "--eval-freq", "1024", "--checkpoint-freq", "1024",
+                          "--eval-freq", "2048", "--n-eval-episodes", "1",
+                          "--checkpoint-freq", "1024",
                           "--out", str(tmp_path), "--quiet"]) == 0
     for name in ("best_model.zip", "final_model.zip", "config.json", "learning_curve.png",
                  "training.json"):
