@@ -16,7 +16,7 @@ import math
 
 from numba import njit
 
-from ga_drive_env.kernels.chs import heading_curvature, wrap_s
+from ga_drive_env.kernels.chs import heading_curvature, table_cell
 from ga_drive_env.kernels.ellipse import ellipse_gap
 from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
 from ga_drive_env.state import IX_PSI, IX_S, IX_Y
@@ -24,10 +24,11 @@ from ga_drive_env.state import IX_PSI, IX_S, IX_Y
 
 @njit(cache=True)
 def world_point(xy, track, s, y):
-    """World position [m] of the curvilinear point (s, y), ``xy`` the (n, 2) centreline table."""
-    u = wrap_s(s, track.length) / track.ds
-    i = min(int(u), xy.shape[0] - 2)
-    f = u - i
+    """World position (X, Y) [m] of the curvilinear point (s, y) [m], and theta_c(s) [rad].
+
+    ``xy`` is the (n, 2) world centreline sampled like ``track`` (same n and spacing).
+    """
+    i, f = table_cell(track, s)
     theta_c, _ = heading_curvature(track, s)
     cx = xy[i, 0] + f * (xy[i + 1, 0] - xy[i, 0])
     cy = xy[i, 1] + f * (xy[i + 1, 1] - xy[i, 1])

@@ -209,6 +209,31 @@ def test_wrap_s_maps_onto_half_open_lap():
     assert chs.wrap_s(901.5, 450.0) == pytest.approx(1.5)
 
 
+LAP_END_ABSCISSAE = (0.0, -1e-12, 1.0, -1.0, 1e-12)
+"""Offsets [m] from 0, L and 3 L where a cell look-up can run off the end of its arrays."""
+
+
+def test_table_cell_stays_in_the_table_and_rebuilds_the_abscissa(urban_lap):
+    table = urban_lap.table()
+    n, length = table.theta.shape[0], table.length
+    for base in (0.0, length, 3 * length, -length):
+        for s in (base + d for d in LAP_END_ABSCISSAE):
+            i, f = chs.table_cell(table, s)
+            assert 0 <= i <= n - 2 and 0.0 <= f <= 1.0 + 1e-9
+            assert (i + f) * table.ds == pytest.approx(chs.wrap_s(s, length), abs=1e-6)
+
+
+def test_segment_parameter_rebuilds_the_abscissa(urban_lap):
+    s_knots, length = urban_lap.s_knots, urban_lap.length
+    s = np.concatenate(([base + d for base in (0.0, length, -length) for d in LAP_END_ABSCISSAE],
+                        s_knots, np.random.default_rng(5).uniform(-length, 2 * length, 200)))
+    for si in s:
+        j, t = chs.segment_parameter(s_knots, length, si)
+        assert 0 <= j < urban_lap.n_knots and 0.0 <= t < 1.0
+        assert s_knots[j] + t * (s_knots[j + 1] - s_knots[j]) == pytest.approx(
+            chs.wrap_s(si, length), abs=1e-9)
+
+
 # --- linear algebra --------------------------------------------------------------------------
 
 def test_cyclic_tridiagonal_solver_matches_dense_solve():
