@@ -1,0 +1,321 @@
+"""Our policies on highway-env's racetrack: episodes, seed sweeps, tables and the top view.
+
+:func:`run_highway_episode` is :func:`planners.evaluation.run_episode` for a
+:class:`~planners.highway_bridge.HighwayBridge`: the same loop, the same
+:class:`~planners.evaluation.EpisodeResult` and the same :func:`planners.metrics.episode_metrics`,
+plus four columns of its own (``HIGHWAY_COLUMNS``). An episode is *completed* when it runs
+highway-env's whole ``duration`` (300 s on racetrack-v0) without a collision or leaving the
+road. Collisions are highway-env's (rectangles, ``crashed``); clearances are our accurate
+ellipse gaps with the 5 m x 2 m cars' inscribed ellipses; the body accelerations in the
+metrics are our model's at the translated states (highway-env's kinematic car has none of
+its own to report).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ga_drive_env.highway_track import racetrack_track
+from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
+from ga_drive_env.render import ellipse_outline
+from ga_drive_env.state import IX_PSI, IX_S, IX_Y
+from ga_drive_env.track import Track
+from planners.base import Policy, SupportsPlan
+from planners.context import PolicyContext
+from planners.evaluation import EpisodeResult, EpisodeSpec
+from planners.highway_bridge import (
+    ENV_PREFIX,
+    HIGHWAY_LENGTH,
+    HIGHWAY_WIDTH,
+    BridgeConfig,
+    HighwayBridge,
+    body_ellipse,
+    make_highway_env,
+)
+from planners.metrics import episode_metrics
+from planners.registry import make_policy, validate_policy_name
+from planners.report import markdown_table
+
+HIGHWAY_COLUMNS = ("highway_off_road_steps", "highway_step_ms", "laps", "off_road")
+"""Columns added to the metrics: steps where highway-env's own ``on_road`` is False, mean
+highway-env step time [ms], laps driven [-], whether the CoG left the road."""
+EPISODE_COLUMNS = (
+    ("policy", "policy", "{}"), ("seed", "seed", "{}"), ("termination", "end", "{}"),
+    ("duration_s", "t [s]", "{:.1f}"), ("progress_m", "progress [m]", "{:.0f}"),
+    ("laps", "laps", "{:.2f}"), ("mean_speed_mps", "v mean", "{:.2f}"),
+    ("max_abs_y_m", "max abs y [m]", "{:.2f}"),
+    ("time_beyond_bound_s", "t beyond bound [s]", "{:.2f}"),
+    ("min_clearance_m", "clear [m]", "{:.2f}"),
+    ("highway_off_road_steps", "hw off-road steps", "{}"),
+    ("plan_time_mean_ms", "policy [ms]", "{:.2f}"), ("plan_time_p95_ms", "p95 [ms]", "{:.2f}"),
+    ("highway_step_ms", "hw step [ms]", "{:.2f}"),
+)
+"""(metric key, header, format) of the per-episode table."""
+
+
+def highway_env_id(env: str) -> str:
+    """``"highway:racetrack-v0"`` -> ``"racetrack-v0"``; ValueError for anything else."""
+    if not env.startswith(ENV_PREFIX) or not env[len(ENV_PREFIX):]:
+        raise ValueError(f"env must be 'urban' or '{ENV_PREFIX}<highway-env id>', got {env!r}")
+    return env[len(ENV_PREFIX):]
+
+
+@dataclass(frozen=True)
+class HighwayEvalConfig:
+    """Policies x seeds on one highway-env scene."""
+
+    policies: tuple[str, ...] = ("ga-mpc",)
+    """Policy names (see :func:`planners.registry.policy_names`)."""
+    seeds: tuple[int, ...] = (0,)
+    """Seeds; each seeds highway-env's reset and the policy."""
+    bridge: BridgeConfig = field(default_factory=BridgeConfig)
+    """The scene and how it is driven."""
+    workers: int = 1
+    """Processes for the sweep (1: in this process)."""
+    record_plans: bool = True
+    """Keep the planned horizons of each policy's first-seed episode (for the figure)."""
+
+    def __post_init__(self) -> None:
+        if not self.policies or not self.seeds:
+            raise ValueError("HighwayEvalConfig.policies and .seeds must not be empty")
+        for name in self.policies:
+            validate_policy_name(name)
+        if self.workers < 1:
+            raise ValueError(f"HighwayEvalConfig.workers must be >= 1, got {self.workers}")
+
+    def episodes(self) -> list[EpisodeSpec]:
+        """Every episode, policy-major, in a fixed order."""
+        b = self.bridge
+        return [EpisodeSpec(policy=p, scenario=b.env_id, v_ref=b.v_ref, mu=math.nan, seed=s,
+                            track=f"{ENV_PREFIX}{b.env_id}", time_limit=b.duration)
+                for p in self.policies for s in self.seeds]
+
+
+def run_highway_episode(bridge: HighwayBridge, policy: Policy, seed: int, *,
+                        spec: EpisodeSpec | None = None, record_plans: bool = True
+                        ) -> EpisodeResult:
+    """Drive one highway-env episode with one of our policies (it sees only obs and info)."""
+    obs, info = bridge.reset(seed=seed)
+    policy.reset(seed=seed)
+    shows_plan = isinstance(policy, SupportsPlan)
+    states, obstacles, clearances = [info["state"]], [info["obstacles"]], [info["clearances"]]
+    inputs, plan_times, env_times, stage_costs, plans = [], [], [], [], []
+    off_lane = 0
+    while True:
+        start = time.perf_counter()
+        action = policy.act(obs, info)
+        plan_times.append(time.perf_counter() - start)
+        plan = policy.last_plan if shows_plan else None
+        plans.append(plan.states if (plan is not None and record_plans) else None)
+        start = time.perf_counter()
+        obs, terminated, truncated, info = bridge.step(action)
+        env_times.append(time.perf_counter() - start)
+        off_lane += not bridge.highway_on_road
+        states.append(info["state"])
+        obstacles.append(info["obstacles"])
+        clearances.append(info["clearances"])
+        inputs.append(info["input"])
+        stage_costs.append(info["stage_cost"])
+        if terminated or truncated:
+            break
+    track, cfg = bridge.track, bridge.config
+    spec = spec or EpisodeSpec(policy=type(policy).__name__, scenario=cfg.env_id,
+                               v_ref=cfg.v_ref, mu=math.nan, seed=seed,
+                               track=f"{ENV_PREFIX}{cfg.env_id}", time_limit=cfg.duration)
+    states, inputs = np.asarray(states), np.asarray(inputs)
+    clearances = np.asarray(clearances).reshape(len(states), -1)
+    metrics = episode_metrics(
+        states=states, inputs=inputs, clearances=clearances, plan_times=np.asarray(plan_times),
+        stage_costs=np.asarray(stage_costs), termination=info["termination"], v_ref=cfg.v_ref,
+        dt=cfg.dt, y_bounds=(track.bound_low, track.bound_high), track=track.table(),
+        vehicle_kernel=bridge.vehicle.kernel())
+    metrics.update(completed=info["termination"] == "time_limit",
+                   off_road=info["termination"] == "off_road",
+                   highway_off_road_steps=int(off_lane),
+                   highway_step_ms=float(np.mean(env_times) * 1e3),
+                   laps=metrics["progress_m"] / track.length)
+    metrics = {"policy": spec.policy, "scenario": spec.scenario, "track": spec.track,
+               "v_ref": spec.v_ref, "mu": spec.mu, "seed": spec.seed, **metrics}
+    return EpisodeResult(
+        spec=spec, t=np.arange(len(states)) * cfg.dt, states=states, inputs=inputs,
+        obstacles=np.asarray(obstacles).reshape(len(states), -1, 7), clearances=clearances,
+        plan_times=np.asarray(plan_times), stage_costs=np.asarray(stage_costs), plans=plans,
+        termination=info["termination"], metrics=metrics, obstacle_names=bridge.obstacle_names)
+
+
+def run_highway_spec(spec: EpisodeSpec, bridge_config: BridgeConfig,
+                     record_plans: bool = True) -> EpisodeResult:
+    """Build highway-env, bridge and policy for ``spec`` from scratch and run it (pool task)."""
+    track = racetrack_track(bridge_config.env_id)
+    env = make_highway_env(bridge_config)
+    bridge = HighwayBridge(env, track, bridge_config)
+    policy = make_policy(spec.policy, PolicyContext(track=track, vehicle=bridge.vehicle,
+                                                    dt=bridge.dt, action_mode="rate"))
+    try:
+        return run_highway_episode(bridge, policy, spec.seed, spec=spec,
+                                   record_plans=record_plans)
+    finally:
+        env.close()
+
+
+def evaluate_highway(config: HighwayEvalConfig, progress: bool = True) -> list[EpisodeResult]:
+    """Run every episode of ``config``, serially or in a spawn process pool (same results)."""
+    specs = config.episodes()
+    keep = [config.record_plans and s.seed == config.seeds[0] for s in specs]
+    bar = tqdm(total=len(specs), desc="episodes", unit="ep", disable=not progress)
+    results: list[EpisodeResult] = []
+    try:
+        if config.workers == 1:
+            for spec, plans in zip(specs, keep, strict=True):
+                bar.set_postfix_str(f"{spec.policy} seed {spec.seed}")
+                results.append(run_highway_spec(spec, config.bridge, plans))
+                bar.update()
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(config.workers, mp_context=context) as pool:
+                futures = [pool.submit(run_highway_spec, s, config.bridge, plans)
+                           for s, plans in zip(specs, keep, strict=True)]
+                for future in futures:
+                    results.append(future.result())
+                    bar.update()
+    finally:
+        bar.close()
+    return results
+
+
+def policy_summary(results: Sequence[EpisodeResult]) -> list[dict]:
+    """One row per policy: episode counts of each outcome and means over its episodes."""
+    rows = []
+    for policy in dict.fromkeys(r.spec.policy for r in results):
+        ms = [r.metrics for r in results if r.spec.policy == policy]
+        progress = np.array([m["progress_m"] for m in ms])
+        rows.append({
+            "policy": policy, "episodes": len(ms),
+            "completed": sum(m["completed"] for m in ms),
+            "collisions": sum(m["collided"] for m in ms),
+            "off_road": sum(m["off_road"] for m in ms),
+            "highway_off_road": sum(m["highway_off_road_steps"] > 0 for m in ms),
+            "progress_m": float(progress.mean()), "progress_sd_m": float(progress.std()),
+            "laps": float(np.mean([m["laps"] for m in ms])),
+            "min_clearance_m": float(min(m["min_clearance_m"] for m in ms)),
+            "max_abs_y_m": float(max(m["max_abs_y_m"] for m in ms)),
+            "plan_time_mean_ms": float(np.mean([m["plan_time_mean_ms"] for m in ms])),
+            "plan_time_p95_ms": float(np.mean([m["plan_time_p95_ms"] for m in ms])),
+            "highway_step_ms": float(np.mean([m["highway_step_ms"] for m in ms])),
+        })
+    return rows
+
+
+SUMMARY_COLUMNS = (
+    ("policy", "policy", "{}"), ("episodes", "episodes", "{}"),
+    ("completed", "completed", "{}"), ("collisions", "collisions", "{}"),
+    ("off_road", "off road", "{}"), ("highway_off_road", "hw on_road False", "{}"),
+    ("progress_m", "progress [m]", "{:.0f}"), ("progress_sd_m", "sd [m]", "{:.0f}"),
+    ("laps", "laps", "{:.2f}"), ("min_clearance_m", "min clear [m]", "{:.2f}"),
+    ("max_abs_y_m", "max abs y [m]", "{:.2f}"), ("plan_time_mean_ms", "policy [ms/step]", "{:.2f}"),
+    ("plan_time_p95_ms", "p95 [ms]", "{:.2f}"), ("highway_step_ms", "hw step [ms]", "{:.2f}"),
+)
+"""(key, header, format) of :func:`policy_summary`'s table."""
+
+
+def policy_table(results: Sequence[EpisodeResult]) -> str:
+    """Markdown table of :func:`policy_summary`."""
+    return markdown_table(policy_summary(results), SUMMARY_COLUMNS)
+
+
+def summary_markdown(results: Sequence[EpisodeResult], title: str) -> str:
+    """Markdown: the per-policy table, then every episode."""
+    return (f"# {title}\n\n## Per policy\n\n{policy_table(results)}\n\n"
+            f"## Per episode\n\n{markdown_table([r.metrics for r in results], EPISODE_COLUMNS)}\n")
+
+
+def _box(ax, x: float, y: float, heading: float, length: float, width: float, colour: str
+         ) -> None:
+    c, s = math.cos(heading), math.sin(heading)
+    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]]) * [0.5 * length, 0.5 * width]
+    ax.plot(x + c * corners[:, 0] - s * corners[:, 1], y + s * corners[:, 0] + c * corners[:, 1],
+            color=colour, lw=1.0)
+
+
+def highway_top_view(result: EpisodeResult, track: Track, ego_axes: tuple[float, float],
+                     view: float = 40.0):
+    """Top view: the whole lap with ego and traffic paths, and a zoom on the closest approach.
+
+    The zoom shows the cars' 5 m x 2 m bodies and their ellipses (the ego's semi-axes
+    ``ego_axes`` [m]), the policy's plan at that moment (if recorded) and the obstacles'
+    constant-speed extrapolation over GA-MPC's 2.4 s horizon.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(13, 6), dpi=110)
+    axes = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1]})
+    k = int(np.argmin(result.clearances.min(axis=1))) if result.clearances.size else 0
+    ego = track.to_global(result.states[:, IX_S], result.states[:, IX_Y])
+    for ax in axes:
+        left, right = track.edges()
+        centre = track.position(np.linspace(0.0, track.length, 2000))
+        for line, style in ((left, "-"), (right, "-"), (centre, "--")):
+            ax.plot(line[:, 0], line[:, 1], style, color="0.45", lw=0.8)
+        ax.plot(ego[:, 0], ego[:, 1], color="#1f77b4", lw=0.5, alpha=0.6)
+        for j in range(result.obstacles.shape[1]):
+            o = track.to_global(result.obstacles[:, j, IO_S], result.obstacles[:, j, IO_Y])
+            ax.plot(o[:, 0], o[:, 1], color="#d62728", lw=0.5, alpha=0.6)
+        ax.set_aspect("equal")
+        ax.set_xlabel("X [m]")
+        ax.set_ylabel("Y [m]")
+    zoom = axes[1]
+    x = result.states[k]
+    zoom.fill(*ellipse_outline(*ego[k], x[IX_PSI], *ego_axes).T, color="#1f77b4", alpha=0.3)
+    _box(zoom, *ego[k], x[IX_PSI], HIGHWAY_LENGTH, HIGHWAY_WIDTH, "#1f77b4")
+    for row in result.obstacles[k]:
+        oxy = track.to_global(row[IO_S], row[IO_Y])
+        heading = float(track.heading(row[IO_S])) + row[IO_THETA]
+        zoom.fill(*ellipse_outline(*oxy, heading, row[IO_A], row[IO_B]).T, color="#d62728",
+                  alpha=0.3)
+        _box(zoom, *oxy, heading, HIGHWAY_LENGTH, HIGHWAY_WIDTH, "#d62728")
+        t = np.linspace(0.0, 2.4, 13)
+        path = track.to_global(row[IO_S] + row[IO_VS] * t, row[IO_Y] + row[IO_VY] * t)
+        zoom.plot(path[:, 0], path[:, 1], color="#d62728", lw=1.5, label="obstacle, 2.4 s")
+    plan = result.plans[min(k, len(result.plans) - 1)] if result.plans else None
+    if plan is not None:
+        pxy = track.to_global(plan[:, IX_S], plan[:, IX_Y])
+        zoom.plot(pxy[:, 0], pxy[:, 1], color="#2ca02c", lw=2.0, label="plan, 2.4 s")
+    zoom.set_xlim(ego[k, 0] - view / 2, ego[k, 0] + view / 2)
+    zoom.set_ylim(ego[k, 1] - view / 2, ego[k, 1] + view / 2)
+    zoom.legend(loc="upper right", fontsize=8)
+    zoom.set_title(f"closest approach: t = {result.t[k]:.1f} s, gap "
+                   f"{result.clearances[k].min():.2f} m" if result.clearances.size else "")
+    m = result.metrics
+    axes[0].set_title(f"{result.spec.policy} on highway-env {result.spec.scenario}, seed "
+                      f"{result.spec.seed}: {m['termination']} after {m['duration_s']:.0f} s, "
+                      f"{m['laps']:.2f} laps")
+    return fig
+
+
+def write_highway_report(results: Sequence[EpisodeResult], config: BridgeConfig, out_dir: Path,
+                         title: str, figures: bool = True) -> list[Path]:
+    """summary.md and, for each policy's first episode, a top-view PNG; returns the paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "summary.md"
+    path.write_text(summary_markdown(results, title))
+    written = [path]
+    if figures:
+        track = racetrack_track(config.env_id)
+        for policy in dict.fromkeys(r.spec.policy for r in results):
+            first = next(r for r in results if r.spec.policy == policy)
+            fig = highway_top_view(first, track, body_ellipse(HIGHWAY_LENGTH, HIGHWAY_WIDTH,
+                                                              config.ellipse))
+            name = f"top_{first.spec.scenario}_{policy}_seed{first.spec.seed}.png"
+            png = out_dir / name.replace(":", "-").replace("/", "-")
+            fig.savefig(png, bbox_inches="tight")
+            written.append(png)
+    return written
