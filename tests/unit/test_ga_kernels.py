@@ -33,6 +33,7 @@ VEHICLE = VehicleParams()
 VP = VEHICLE.kernel()
 CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
 G = GAConfig().kernel()
+PAPER = G._replace(add_mut=0.0)  # the paper's purely multiplicative mutation
 
 
 def straight(length=1000.0, n=2001):
@@ -129,7 +130,7 @@ def test_crossover_is_eq_ga_prob7_with_one_alpha_per_gene():
 
 def test_mutation_is_eq_ga_prob8():
     genes0 = np.array([0.02, -0.3, 50.0, 700.0])
-    g = G._replace(mut_threshold=0.5, mut_range=0.4)
+    g = PAPER._replace(mut_threshold=0.5, mut_range=0.4)
     genes = genes0.copy()
     mutate(genes, g, np.random.default_rng(3))
     rng = np.random.default_rng(3)
@@ -145,9 +146,9 @@ def test_mutation_is_eq_ga_prob8():
 
 def test_mutation_never_moves_zero_genes_unless_additive():
     genes = np.zeros(NG)
-    mutate(genes, G._replace(mut_threshold=0.0), np.random.default_rng(0))
+    mutate(genes, PAPER._replace(mut_threshold=0.0), np.random.default_rng(0))
     np.testing.assert_array_equal(genes, 0.0)
-    mutate(genes, G._replace(mut_threshold=0.0, add_mut=0.2), np.random.default_rng(0))
+    mutate(genes, PAPER._replace(mut_threshold=0.0, add_mut=0.2), np.random.default_rng(0))
     assert np.all(genes != 0.0)
     assert abs(genes[1]) <= 0.2 * G.lim_u1 and abs(genes[0]) <= 0.2 * G.lim_u1 / 19
 
