@@ -10,8 +10,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -38,17 +36,15 @@ def bench_env(n_steps: int, highway_steps: int) -> dict:
     return out
 
 
-def bench_planner(threads: int | None, n_plans: int) -> dict:
-    """Plans/s of the planners; with ``threads`` set, in a child with that many numba threads."""
-    if threads is not None:
-        env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
-        cmd = [sys.executable, "-m", "scripts.benchmark", "planner", "--plans", str(n_plans),
-               "--inner"]
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
-        return json.loads(done.stdout.strip().splitlines()[-1])
-    from planners.timing import time_planners
+def bench_planner(n_plans: int) -> list[dict]:
+    """Plans/s of GA-MPC and MPPI at default sizes, on all cores and on one core."""
+    from planners.timing import PLANNERS, time_plans
 
-    return time_planners(n_plans=n_plans)
+    rows = []
+    for threads in (os.cpu_count(), 1):
+        for planner in PLANNERS:
+            rows.append(time_plans(planner, n_plans=n_plans, n_threads=threads).as_dict())
+    return rows
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -58,9 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("what", choices=["env", "planner"])
     p.add_argument("--steps", type=int, default=20_000, help="UrbanLap steps to time")
     p.add_argument("--highway-steps", type=int, default=300, help="racetrack-v0 steps to time")
-    p.add_argument("--plans", type=int, default=500, help="plans to time per planner")
+    p.add_argument("--plans", type=int, default=200, help="plans to time per planner")
     p.add_argument("--json", type=Path, help="also write the figures here")
-    p.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.what == "env":
         result = bench_env(args.steps, args.highway_steps)
@@ -71,18 +66,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             print("racetrack-v0    highway-env not installed")
     else:
-        if args.inner:
-            print(json.dumps(bench_planner(None, args.plans)))
-            return 0
         result = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-                  "all_cores": bench_planner(os.cpu_count(), args.plans),
-                  "one_core": bench_planner(1, args.plans)}
-        print(f"{'planner':10s} {'threads':>8s} {'plans/s':>10s} {'ms/plan':>9s} "
-              f"{'rollout %':>10s}")
-        for label in ("all_cores", "one_core"):
-            for name, row in result[label].items():
-                print(f"{name:10s} {row['threads']:8d} {row['plans_per_s']:10.0f} "
-                      f"{1e3 / row['plans_per_s']:9.2f} {100 * row['rollout_share']:10.0f}")
+                  "planners": bench_planner(args.plans)}
+        print(f"{'planner':8s} {'threads':>7s} {'plans/s':>9s} {'ms/plan':>8s} "
+              f"{'rollout ms':>10s} {'other ms':>9s}")
+        for row in result["planners"]:
+            print(f"{row['planner']:8s} {row['n_threads']:7d} {row['plans_per_s']:9.0f} "
+                  f"{row['ms_per_plan']:8.2f} {row['rollout_ms']:10.2f} "
+                  f"{row['bookkeeping_ms']:9.2f}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))
     return 0
