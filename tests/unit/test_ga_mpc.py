@@ -11,6 +11,7 @@ from ga_drive_env.vehicle import VehicleParams
 from planners.base import Plan, SupportsPlan
 from planners.context import PolicyContext
 from planners.ga_mpc import GAConfig, GaMpcPolicy, shift_ramp
+from planners.timing import time_plans
 
 NO_OBSTACLES = np.zeros((0, 7))
 
@@ -194,3 +195,14 @@ def test_obstacle_ahead_changes_the_plan():
         policy.act(np.zeros(1), blocked)
     predicted = policy.last_plan.states
     assert np.abs(predicted[:, 1]).max() > 0.5 or predicted[-1, 3] < 6.0  # swerves or brakes
+
+
+@pytest.mark.parametrize("planner", ["ga-mpc", "mppi"])
+def test_time_plans_reports_throughput_and_split(planner):
+    track = straight()
+    track.heading = lambda s: 0.0
+    timing = time_plans(planner, n_plans=2, repeats=1, track=track, n_threads=1)
+    assert timing.n_threads == 1 and timing.plans_per_s > 0
+    assert 0 < timing.rollout_ms <= timing.ms_per_plan
+    assert timing.rollout_ms + timing.bookkeeping_ms == pytest.approx(timing.ms_per_plan)
+    assert timing.n_rollouts == (491 if planner == "ga-mpc" else 500)
