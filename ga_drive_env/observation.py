@@ -30,7 +30,7 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit
 
-from ga_drive_env.kernels.chs import heading_curvature
+from ga_drive_env.kernels.chs import heading_curvature, wrap_ds
 from ga_drive_env.obstacles import IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
 from ga_drive_env.state import IX_DELTA, IX_OMEGA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y
 
@@ -48,12 +48,6 @@ def observation_space(n_preview: int, n_obstacles: int) -> spaces.Box:
     """The env's ``observation_space``."""
     n = observation_size(n_preview, n_obstacles)
     return spaces.Box(-OBS_LIMIT, OBS_LIMIT, (n,), dtype=np.float32)
-
-
-@njit(cache=True)
-def signed_ds(s_from, s_to, length):
-    """Along-road distance from ``s_from`` to ``s_to`` wrapped to [-L/2, L/2) [m]."""
-    return (s_to - s_from + 0.5 * length) % length - 0.5 * length
 
 
 @njit(cache=True)
@@ -90,7 +84,7 @@ def build_observation(x, v_ref, obstacles, track, p, half_width, preview_spacing
     k = obstacles.shape[0]
     ds = np.empty(k)
     for j in range(k):
-        ds[j] = signed_ds(x[IX_S], obstacles[j, IO_S], track.length)
+        ds[j] = wrap_ds(obstacles[j, IO_S] - x[IX_S], track.length)
     order = np.argsort(np.abs(ds))
     filled = 0
     for j in order:

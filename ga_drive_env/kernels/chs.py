@@ -65,6 +65,13 @@ def table_cell(track, s):
 
 
 @njit(cache=True)
+def wrap_ds(ds, length):
+    """Abscissa difference ``ds`` [m] mapped onto (-length/2, length/2] via ``wrap_s``."""
+    half = 0.5 * length
+    return half - wrap_s(half - ds, length)
+
+
+@njit(cache=True)
 def heading_curvature(track, s):
     """Centreline heading theta_c [rad] and curvature [1/m] at abscissa ``s`` [m] (any lap).
 

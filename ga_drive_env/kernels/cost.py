@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ga_drive_env.kernels.chs import heading_curvature, wrap_s
+from ga_drive_env.kernels.chs import heading_curvature, wrap_ds
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
 from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, propagate
 from ga_drive_env.state import (
@@ -107,13 +107,6 @@ def obstacle_cost(gaps, c):
     for i in range(gaps.shape[0]):
         total += c.p_obs / (max(gaps[i], 0.0) + c.eps_obs)
     return total
-
-
-@njit(cache=True)
-def wrap_ds(ds, length):
-    """Abscissa difference ``ds`` [m] mapped onto (-length/2, length/2] via ``chs.wrap_s``."""
-    half = 0.5 * length
-    return half - wrap_s(half - ds, length)
 
 
 @njit(cache=True)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ga_drive_env.cost import CostWeights, cost_params
-from ga_drive_env.kernels.chs import TrackTable
+from ga_drive_env.kernels.chs import TrackTable, wrap_ds
 from ga_drive_env.kernels.cost import (
     EXP_CAP,
     ego_gaps,
@@ -20,7 +20,6 @@ from ga_drive_env.kernels.cost import (
     state_cost,
     terminal_cost,
     trajectory_cost,
-    wrap_ds,
 )
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
 from ga_drive_env.obstacles import NO
