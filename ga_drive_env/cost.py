@@ -88,6 +88,11 @@ class CostWeights:
     * ``p_obs = 1``: the smallest clearance stays 0.13..0.37 m in the obstacle scenarios.
       With 0.4 it fell to 0.05 m (``parked``, 18 m/s); with 1 and half the speed weight
       (``w4 = 0.05``) the car stalled behind obstacle A in ``traffic``.
+
+    Known limit of this set: in ``parked`` at 4 m/s the car stops 1 m behind the parked car
+    and waits (standing still costs ``w4 v_ref^2 = 1.6`` per second, less than the swerve's
+    lateral and obstacle terms); at 8..18 m/s it passes. A set ten times heavier on the
+    tracking terms passed there but left the bounds at mu = 0.4..0.5.
     """
 
     w2: float = 1.5
