@@ -85,17 +85,17 @@ class CostWeights:
       a tenth or so of the allowed range inside it (y: 0.4 m; delta: 0.15 rad; tau: 150 N m;
       rates: 0.2 rad/s, 1000 N m/s), negligible at the centre. A steeper lateral slope (15)
       was tried and did not help.
-    * ``p_obs = 1``: the smallest clearance stays 0.13..0.37 m in the obstacle scenarios.
-      With 0.4 it fell to 0.05 m (``parked``, 18 m/s); with 1 and half the speed weight
-      (``w4 = 0.05``) the car stalled behind obstacle A in ``traffic``.
+    * ``p_obs = 0.5`` with ``w2 = 1``: the smallest clearance stays 0.1..0.35 m in the
+      obstacle scenarios. With ``w2 = 1.5`` and ``p_obs = 1`` the car stopped behind the
+      parked car at 4 m/s (standing still, ``w4 v_ref^2 = 1.6`` per second, was cheaper than
+      the swerve); with ``p_obs = 0.4`` and ``w2 = 1.5`` the clearance fell to 0.05 m at
+      18 m/s; with ``p_obs = 1`` and ``w4 = 0.05`` the car stalled behind A in ``traffic``.
 
-    Known limit of this set: in ``parked`` at 4 m/s the car stops 1 m behind the parked car
-    and waits (standing still costs ``w4 v_ref^2 = 1.6`` per second, less than the swerve's
-    lateral and obstacle terms); at 8..18 m/s it passes. A set ten times heavier on the
-    tracking terms passed there but left the bounds at mu = 0.4..0.5.
+    Known limit: in ``parked`` at 18 m/s the exit of turn 2 reaches |y| = 1.82 m (the speed
+    error, ``w4 (18 - 8)^2``, outweighs the bound's e when accelerating out of the curve).
     """
 
-    w2: float = 1.5
+    w2: float = 1.0
     """Lateral offset y^2 weight [1/(m^2 s)] (eq:GA_cost2)."""
     w4: float = 0.1
     """Speed error (V_x - V_x_ref)^2 weight [s/m^2] (eq:GA_cost2)."""
@@ -123,7 +123,7 @@ class CostWeights:
     """Slope on both steering-rate slacks Z_7, Z_8 [s/rad] (eq:GA_cost4)."""
     p_u2: float = 0.003
     """Slope on both torque-rate slacks Z_9, Z_10 [s/(N m)] (eq:GA_cost4)."""
-    p_obs: float = 1.0
+    p_obs: float = 0.5
     """Numerator of the obstacle penalty p_obs / (Z_obs + eps_obs) [m/s] (eq:GA_cost5)."""
     eps_obs: float = 0.05
     """Regulariser of the obstacle penalty at zero gap [m] (eq:GA_cost5)."""
