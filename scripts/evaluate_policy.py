@@ -18,7 +18,7 @@ from pathlib import Path
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.track import load_track
 from planners.evaluation import EvalConfig, evaluate, record_frames
-from planners.highway_bridge import BridgeConfig
+from planners.highway_bridge import ELLIPSE_FITS, MAPPINGS, BridgeConfig
 from planners.highway_evaluation import (
     HighwayEvalConfig,
     evaluate_highway,
@@ -44,6 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env", default=URBAN,
                    help="urban (GaDrive/UrbanLap-v0, default) or highway:<highway-env id>, "
                         "e.g. highway:racetrack-v0 (its road as our Track, its traffic)")
+    p.add_argument("--mapping", choices=MAPPINGS, default=MAPPINGS[0],
+                   help="highway: how our inputs drive highway-env's car (default: emulate)")
+    p.add_argument("--ellipse", choices=ELLIPSE_FITS, default=ELLIPSE_FITS[0],
+                   help="highway: ellipse standing for each 5 m x 2 m car (default: "
+                        "circumscribed)")
     p.add_argument("--policy", nargs="+", default=["ga-mpc"],
                    help=f"policies: {', '.join(policy_names())} (default: ga-mpc)")
     p.add_argument("--scenario", nargs="+", choices=[*SCENARIO_NAMES, "all"],
@@ -91,8 +96,8 @@ def highway_config_from_args(args: argparse.Namespace) -> HighwayEvalConfig:
         raise ValueError(f"{', '.join(given)} only apply to --env {URBAN}")
     if args.v_ref and len(args.v_ref) > 1:
         raise ValueError("--env highway:... takes one --v-ref")
-    bridge = BridgeConfig(env_id=env_id, duration=args.time_limit,
-                          **({"v_ref": args.v_ref[0]} if args.v_ref else {}))
+    bridge = BridgeConfig(env_id=env_id, duration=args.time_limit, mapping=args.mapping,
+                          ellipse=args.ellipse, **({"v_ref": args.v_ref[0]} if args.v_ref else {}))
     return HighwayEvalConfig(policies=tuple(args.policy), seeds=tuple(args.seeds), bridge=bridge,
                              workers=args.workers, record_plans=not args.no_figures)
 
@@ -152,6 +157,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as err:
             parser.error(str(err))
         return main_highway(args, highway)
+    if args.mapping != MAPPINGS[0] or args.ellipse != ELLIPSE_FITS[0]:
+        parser.error("--mapping and --ellipse only apply to --env highway:<id>")
     try:
         config = config_from_args(args)
     except ValueError as err:
