@@ -44,13 +44,38 @@ from numba import njit, prange
 
 from ga_drive_env.kernels.cost import (
     ego_gaps,
+    input_constraint_terms,
+    input_terms,
+    obstacle_cost,
     predict_obstacles,
-    stage_cost,
-    terminal_cost,
+    state_constraint_terms,
+    state_terms,
 )
-from ga_drive_env.kernels.vehicle import integrate, rollout
+from ga_drive_env.kernels.planner_model import (
+    R_NSUB,
+    R_U1,
+    R_U2,
+    R_X,
+    advance,
+    population_work,
+    rollout,
+    stop_candidate,
+)
 from ga_drive_env.obstacles import NO
-from ga_drive_env.state import IU_DDELTA, IU_DTAU, IX_PSI, IX_S, NU, NX
+from ga_drive_env.state import (
+    IU_DDELTA,
+    IU_DTAU,
+    IX_DELTA,
+    IX_OMEGA,
+    IX_PSI,
+    IX_S,
+    IX_TAU,
+    IX_VX,
+    IX_VY,
+    IX_Y,
+    NU,
+    NX,
+)
 
 IG_A1 = 0
 IG_B1 = 1
@@ -62,6 +87,8 @@ N_VARIATIONAL = 9
 """Variational candidates around the previous or best solution, 3^2 (sec:GA_init_popul)."""
 N_KEPT = 1 + N_VARIATIONAL
 """Rows of a new population that are not crossover children: elite + variational."""
+LOCKSTEP_CHUNK = 32
+"""Candidates per lockstep chunk at most: 50 candidates make two chunks, one per core."""
 
 
 class GAKernelParams(NamedTuple):
@@ -281,51 +308,93 @@ def next_generation(genes, costs, g, rng, out):
 
 
 @njit(cache=True)
-def rollout_cost(x0, inputs, v_ref, predictions, model_dt, n_sub, track, vp, cp, x, u, work,
-                 gaps):
-    """L_tot (eq:GA_cost1) of one input sequence, fused with its rollout (nothing stored).
+def _obstacle_costs(work, obstacles, track, cp, x, gaps, out):
+    """L_Obs (eq:GA_cost5) of every candidate against ``obstacles`` (K, NO) into ``out``.
+
+    A scalar loop (the gap needs a table look-up and branches), skipped without obstacles.
+    """
+    if obstacles.shape[0] == 0:
+        return
+    for j in range(work.shape[1]):
+        for i in range(NX):
+            x[i] = work[R_X + i, j]
+        ego_gaps(x, obstacles, track, cp, gaps)
+        out[j] = obstacle_cost(gaps, cp)
+
+
+@njit(cache=True, error_model="numpy")  # no ZeroDivisionError check, which stops vectorising
+def population_cost(x0, inputs, v_ref, predictions, model_dt, n_sub, track, vp, tyre, cp,
+                    costs):
+    """L_tot (eq:GA_cost1) of each candidate, all rolled out together in lockstep.
 
     The model integrates each input clipped to the rate bounds, as the plant would apply it;
     the cost weighs the candidate's raw input, so eq:GA_cost3/4 still see out-of-bound values.
+    A candidate whose cost or state stops being finite is stopped there with cost ``inf``.
+    Same terms as :func:`ga_drive_env.kernels.cost.trajectory_cost`, over rows of candidates.
 
     Args:
         x0: (NX,) initial state.
-        inputs: (N, NU) raw candidate inputs [rad/s, N m/s].
+        inputs: (P, N, NU) raw candidate inputs [rad/s, N m/s].
         v_ref: reference speed [m/s].
         predictions: (N + 1, K, NO) obstacles at each step.
         model_dt: model step [s].
         n_sub: model steps per horizon step.
         track: track table.
         vp: vehicle kernel parameters.
+        tyre: :class:`ga_drive_env.kernels.planner_model.TyreTable` of ``vp``.
         cp: cost kernel parameters.
-        x: (NX,) scratch state.
-        u: (NU,) scratch input.
-        work: (5, NX) scratch of ``integrate``.
-        gaps: (K,) scratch gaps.
-
-    Returns:
-        L_tot, or ``inf`` if it is not finite.
+        costs: (P,) written with L_tot (``inf`` where not finite).
     """
-    x[:] = x0
-    total = 0.0
-    for k in range(inputs.shape[0]):
-        ego_gaps(x, predictions[k], track, cp, gaps)
-        l_state, l_input, l_cnstr, l_obs = stage_cost(x, inputs[k], v_ref, gaps, cp)
-        total += (0.5 * l_state + 0.5 * l_input + l_cnstr + l_obs) * cp.dt  # eq:GA_cost1
-        if not (math.isfinite(total) and math.isfinite(x[IX_S]) and math.isfinite(x[IX_PSI])):
-            return math.inf  # a diverged rollout: stop integrating it
-        u[IU_DDELTA] = min(max(inputs[k, IU_DDELTA], cp.ddelta_min), cp.ddelta_max)
-        u[IU_DTAU] = min(max(inputs[k, IU_DTAU], cp.dtau_min), cp.dtau_max)
-        integrate(x, u, model_dt, n_sub, track, vp, x, work)
-    ego_gaps(x, predictions[inputs.shape[0]], track, cp, gaps)
-    total += terminal_cost(x, v_ref, gaps, cp)
-    return total if math.isfinite(total) else math.inf
+    n_cand, n_steps = inputs.shape[0], inputs.shape[1]
+    work = population_work(x0, n_cand)
+    raw = np.empty((NU, n_cand))  # this step's raw inputs, one row per input
+    l_obs = np.zeros(n_cand)
+    step = np.empty(n_cand)
+    costs[:] = 0.0
+    x = np.empty(NX)
+    gaps = np.empty(predictions.shape[1])
+    for k in range(n_steps + 1):
+        _obstacle_costs(work, predictions[k], track, cp, x, gaps, l_obs)
+        last = k == n_steps
+        for j in range(n_cand):
+            raw[IU_DDELTA, j] = inputs[j, min(k, n_steps - 1), IU_DDELTA]
+            raw[IU_DTAU, j] = inputs[j, min(k, n_steps - 1), IU_DTAU]
+        for j in range(n_cand):  # vectorised: the stage (or terminal) cost alone
+            y = work[R_X + IX_Y, j]
+            delta = work[R_X + IX_DELTA, j]
+            tau = work[R_X + IX_TAU, j]
+            u1 = raw[IU_DDELTA, j]
+            u2 = raw[IU_DTAU, j]
+            l_state = state_terms(y, work[R_X + IX_VX, j], work[R_X + IX_VY, j],
+                                  work[R_X + IX_OMEGA, j], delta, tau, v_ref, cp)
+            l_cnstr = state_constraint_terms(y, delta, tau, cp)
+            if last:  # eq:GA_cost6: no input at step N
+                step[j] = (0.5 * l_state + l_cnstr + l_obs[j]) * cp.dt
+            else:  # eq:GA_cost1
+                step[j] = (0.5 * l_state + 0.5 * input_terms(u1, u2, cp) + l_cnstr
+                           + input_constraint_terms(u1, u2, cp) + l_obs[j]) * cp.dt
+        for j in range(n_cand):
+            total = costs[j] + step[j]
+            alive = (math.isfinite(total) and math.isfinite(work[R_X + IX_S, j])
+                     and math.isfinite(work[R_X + IX_PSI, j]))
+            costs[j] = total if alive else math.inf
+            work[R_NSUB, j] = work[R_NSUB, j] if alive else 0.0  # a diverged rollout stops
+            work[R_U1, j] = min(max(raw[IU_DDELTA, j], cp.ddelta_min), cp.ddelta_max)
+            work[R_U2, j] = min(max(raw[IU_DTAU, j], cp.dtau_min), cp.dtau_max)
+        for j in range(n_cand):
+            if work[R_NSUB, j] == 0.0:
+                stop_candidate(work, j)
+        if not last:
+            advance(work, model_dt, n_sub, track, vp, tyre)
 
 
 @njit(cache=True, parallel=True)
-def evaluate_population(x0, inputs, first, v_ref, predictions, model_dt, n_sub, track, vp, cp,
-                        costs):
-    """L_tot of candidates ``first..P-1``, in parallel over candidates (no random draws).
+def evaluate_population(x0, inputs, first, v_ref, predictions, model_dt, n_sub, track, vp, tyre,
+                        cp, costs):
+    """L_tot of candidates ``first..P-1`` in lockstep chunks run in parallel, no random draws.
+
+    A candidate's cost does not depend on the chunk it is in, so plans are identical for any
+    thread count.
 
     Args:
         x0: (NX,) initial state.
@@ -337,18 +406,17 @@ def evaluate_population(x0, inputs, first, v_ref, predictions, model_dt, n_sub, 
         n_sub: model steps per horizon step.
         track: track table.
         vp: vehicle kernel parameters.
+        tyre: tyre table of ``vp``.
         cp: cost kernel parameters.
         costs: (P,) written with L_tot (``inf`` where not finite).
     """
-    n_pop = inputs.shape[0]
-    n_obs = predictions.shape[1]
-    for j in prange(first, n_pop):
-        x = np.empty(NX)
-        u = np.empty(NU)
-        work = np.empty((5, NX))
-        gaps = np.empty(n_obs)
-        costs[j] = rollout_cost(x0, inputs[j], v_ref, predictions, model_dt, n_sub, track, vp,
-                                cp, x, u, work, gaps)
+    n_eval = inputs.shape[0] - first
+    n_chunks = max(-(-n_eval // LOCKSTEP_CHUNK), 1)
+    for c in prange(n_chunks):
+        lo = first + c * n_eval // n_chunks
+        hi = first + (c + 1) * n_eval // n_chunks
+        population_cost(x0, inputs[lo:hi], v_ref, predictions, model_dt, n_sub, track, vp, tyre,
+                        cp, costs[lo:hi])
 
 
 @njit(cache=True)
@@ -359,7 +427,8 @@ def population_inputs(genes, n_steps, out):
 
 
 @njit(cache=True)
-def plan(x0, v_ref, obstacles, previous, g, track, vp, cp, rng, best, states, inputs, history):
+def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, states, inputs,
+         history):
     """One GA-MPC plan: all generations in one call (paper §IV).
 
     Args:
@@ -370,6 +439,7 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, cp, rng, best, states, in
         g: :class:`GAKernelParams`.
         track: track table.
         vp: vehicle kernel parameters (nominal friction).
+        tyre: :class:`ga_drive_env.kernels.planner_model.TyreTable` of ``vp``.
         cp: cost kernel parameters.
         rng: ``np.random.Generator``; advanced by the plan.
         best: (NG,) written with the best genes.
@@ -394,7 +464,7 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, cp, rng, best, states, in
         population_inputs(genes, n, pop_inputs)
         first = 0 if gen == 0 else 1  # the elite's cost carries over
         evaluate_population(x0, pop_inputs, first, v_ref, predictions, g.model_dt, g.n_sub, track,
-                            vp, cp, costs)
+                            vp, tyre, cp, costs)
         for j in range(first, g.n_pop):
             if not math.isfinite(costs[j]):
                 n_nonfinite += 1
@@ -413,7 +483,7 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, cp, rng, best, states, in
         inputs[i, IU_DTAU] = min(max(inputs[i, IU_DTAU], cp.dtau_min), cp.dtau_max)
     if np.all(np.isfinite(x0)):
         # The plan's states: interval boundaries of the same model steps as the evaluation.
-        rollout(x0, inputs, g.model_dt, g.n_sub, track, vp, states, np.empty((5, NX)))
+        rollout(x0, inputs, g.model_dt, g.n_sub, track, vp, tyre, states)
     else:
         states[:] = np.nan
     return costs[k], n_nonfinite

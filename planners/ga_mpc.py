@@ -3,9 +3,10 @@
 Each ``act`` runs one :func:`planners.ga_kernels.plan` call: the whole evolution (50 x 10
 candidates by default) of the linear-ramp inputs ``u_j(i) = a_j i + b_j`` over a horizon of
 N = 20 steps of 0.12 s, each candidate integrated by the env's own model
-(:func:`ga_drive_env.kernels.vehicle.integrate`, 0.06 s RK4, sub-stepped at low speed) with the
-planner's nominal vehicle, and scored by eq:GA_cost1. The applied input is the best
-candidate's ``b`` (eq:GA_prob9 at i = 0), converted to the env's action.
+(:mod:`ga_drive_env.kernels.planner_model`: 0.06 s RK4, sub-stepped at low speed, the whole
+population in lockstep) with the planner's nominal vehicle, and scored by eq:GA_cost1. The
+applied input is the best candidate's ``b`` (eq:GA_prob9 at i = 0), converted to the env's
+action.
 
 The shell reads ``info["state"]``, ``info["obstacles"]`` and ``info["v_ref"]`` only, never the
 plant's friction. It validates them, calls the kernel, then checks finiteness and clips; a
@@ -25,6 +26,7 @@ import numpy as np
 from ga_drive_env.action import action_for_rates
 from ga_drive_env.cost import CostKernelParams, CostWeights
 from ga_drive_env.info import StepInfo
+from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.state import NU, NX
 from planners.base import Plan
@@ -160,6 +162,7 @@ class GaMpcPolicy:
         track = context.track
         self._table = track.table()
         self._vp = vehicle.kernel()
+        self._tyre = tyre_table(self._vp.b, self._vp.c, self._vp.e)
         self._cp: CostKernelParams = self.config.weights.kernel(
             vehicle, (float(track.bound_low), float(track.bound_high)))
         self._gp = self.config.kernel()
@@ -197,7 +200,8 @@ class GaMpcPolicy:
         inputs = np.empty((cfg.n_steps, NU))
         history = np.empty(cfg.n_gen)
         cost, n_nonfinite = ga_plan(state, v_ref, obstacles, previous, self._gp, self._table,
-                                    self._vp, self._cp, self._rng, best, states, inputs, history)
+                                    self._vp, self._tyre, self._cp, self._rng, best, states,
+                                    inputs, history)
         self._n_plans += 1
         stats = {"generations": float(cfg.n_gen), "best_cost": float(cost),
                  "best_fitness": 1.0 / cost if math.isfinite(cost) and cost > 0 else 0.0,

@@ -36,7 +36,7 @@ from ga_drive_env.action import action_for_rates
 from ga_drive_env.cost import CostWeights
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
-from ga_drive_env.kernels.vehicle import rollout
+from ga_drive_env.kernels.planner_model import rollout, tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
 from planners.base import Plan
@@ -161,7 +161,7 @@ def shift_inputs(nominal, fraction, out):
 
 
 @njit(cache=True)
-def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, cp, rng, states, history):
+def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states, history):
     """One MPPI plan (all iterations in one call); ``nominal`` (N, NU) is updated in place.
 
     Args:
@@ -172,6 +172,7 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, cp, rng, states, hist
         m: :class:`MppiKernelParams`.
         track: track table.
         vp: vehicle kernel parameters (nominal friction).
+        tyre: :class:`ga_drive_env.kernels.planner_model.TyreTable` of ``vp``.
         cp: cost kernel parameters.
         rng: ``np.random.Generator``.
         states: (N + 1, NX) written with the plan's predicted states.
@@ -202,7 +203,7 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, cp, rng, states, hist
                 samples[k, i, IU_DDELTA] = nominal[i, IU_DDELTA] + noise[k, i, IU_DDELTA]
                 samples[k, i, IU_DTAU] = nominal[i, IU_DTAU] + noise[k, i, IU_DTAU]
         evaluate_population(x0, samples, 0, v_ref, predictions, m.model_dt, m.n_sub, track, vp,
-                            cp, costs)
+                            tyre, cp, costs)
         lowest = math.inf
         for k in range(m.n_samples):
             if not math.isfinite(costs[k]):
@@ -224,7 +225,7 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, cp, rng, states, hist
     if not np.all(np.isfinite(x0)):
         states[:] = np.nan
         return math.inf, n_nonfinite
-    rollout(x0, nominal, m.model_dt, m.n_sub, track, vp, states, np.empty((5, NX)))
+    rollout(x0, nominal, m.model_dt, m.n_sub, track, vp, tyre, states)
     return trajectory_cost(states, nominal, v_ref, predictions, track, cp), n_nonfinite
 
 
@@ -237,6 +238,7 @@ class MppiPolicy:
         track = context.track
         self._table = track.table()
         self._vp = context.vehicle.kernel()
+        self._tyre = tyre_table(self._vp.b, self._vp.c, self._vp.e)
         self._cp = self.config.weights.kernel(
             context.vehicle, (float(track.bound_low), float(track.bound_high)))
         self._mp = self.config.kernel()
@@ -267,7 +269,7 @@ class MppiPolicy:
             states = np.empty((cfg.n_steps + 1, NX))
             history = np.empty(cfg.n_iter)
             cost, n_bad = mppi_plan(state, v_ref, obstacles, nominal, self._mp, self._table,
-                                    self._vp, self._cp, self._rng, states, history)
+                                    self._vp, self._tyre, self._cp, self._rng, states, history)
             if np.all(np.isfinite(nominal)):
                 u = nominal[0].copy()
                 self._last_plan = Plan(t=self._t, states=states, inputs=nominal, cost=float(cost),

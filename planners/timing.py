@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from ga_drive_env.cost import CostWeights
+from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, NU, NX
 from ga_drive_env.track import Track
@@ -94,6 +95,7 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
     weights = CostWeights()
     cp = weights.kernel(vehicle, (float(track.bound_low), float(track.bound_high)))
     vp = vehicle.kernel()
+    tyre = tyre_table(vp.b, vp.c, vp.e)
     x0 = np.zeros(NX)
     x0[IX_S] = 0.0
     x0[IX_PSI] = float(track.heading(0.0))
@@ -105,10 +107,10 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
         numba.set_num_threads(n_threads)
     try:
         if planner == "ga-mpc":
-            total, rollout_s, n_rollouts = _time_ga(x0, obstacles, table, vp, cp, n_plans,
+            total, rollout_s, n_rollouts = _time_ga(x0, obstacles, table, vp, tyre, cp, n_plans,
                                                     repeats, seed)
         else:
-            total, rollout_s, n_rollouts = _time_mppi(x0, obstacles, table, vp, cp, n_plans,
+            total, rollout_s, n_rollouts = _time_mppi(x0, obstacles, table, vp, tyre, cp, n_plans,
                                                       repeats, seed)
         used = numba.get_num_threads()
     finally:
@@ -119,7 +121,7 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
                       n_rollouts=n_rollouts, v=v)
 
 
-def _time_ga(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
+def _time_ga(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
     cfg = GAConfig()
     g = cfg.kernel()
     rng = np.random.default_rng(seed)
@@ -130,8 +132,8 @@ def _time_ga(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
     history = np.empty(cfg.n_gen)
 
     def one_plan():
-        plan(x0, x0[IX_VX], obstacles, previous, g, table, vp, cp, rng, best, states, inputs,
-             history)
+        plan(x0, x0[IX_VX], obstacles, previous, g, table, vp, tyre, cp, rng, best, states,
+             inputs, history)
         previous[:] = best
 
     genes = np.empty((cfg.n_pop, NG))
@@ -144,7 +146,7 @@ def _time_ga(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
     def evaluations():
         for gen in range(cfg.n_gen):
             evaluate_population(x0, pop_inputs, 0 if gen == 0 else 1, x0[IX_VX], predictions,
-                                g.model_dt, g.n_sub, table, vp, cp, costs)
+                                g.model_dt, g.n_sub, table, vp, tyre, cp, costs)
 
     one_plan()
     evaluations()  # compile and warm up
@@ -153,7 +155,7 @@ def _time_ga(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
     return total, min(rollout_s, total), cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1)
 
 
-def _time_mppi(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
+def _time_mppi(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
     cfg = MPPIConfig()
     m = cfg.kernel()
     rng = np.random.default_rng(seed)
@@ -162,7 +164,8 @@ def _time_mppi(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
     history = np.empty(cfg.n_iter)
 
     def one_plan():
-        mppi_plan(x0, x0[IX_VX], obstacles, nominal, m, table, vp, cp, rng, states, history)
+        mppi_plan(x0, x0[IX_VX], obstacles, nominal, m, table, vp, tyre, cp, rng, states,
+                  history)
 
     samples = np.random.default_rng(seed).normal(size=(cfg.n_samples, cfg.n_steps, NU))
     samples *= np.array(cfg.sigma)
@@ -172,7 +175,7 @@ def _time_mppi(x0, obstacles, table, vp, cp, n_plans, repeats, seed):
     def evaluations():
         for _ in range(cfg.n_iter):
             evaluate_population(x0, samples, 0, x0[IX_VX], predictions, m.model_dt, m.n_sub,
-                                table, vp, cp, costs)
+                                table, vp, tyre, cp, costs)
 
     one_plan()
     evaluations()

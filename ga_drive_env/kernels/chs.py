@@ -43,10 +43,13 @@ class TrackTable(NamedTuple):
     kappa: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wrap_s(s, length):
     """Map an abscissa onto [0, length) [m]; the one place where ``s`` is wrapped."""
-    r = s % length
+    # floor, not fmod (``s % length``): a fifth of the cost, and it vectorises
+    r = s - length * math.floor(s / length)
+    if r < 0.0:  # s / length rounded up to the next integer
+        r += length
     if r >= length:  # s slightly below a multiple of length rounds up to length
         r = 0.0
     return r

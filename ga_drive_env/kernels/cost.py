@@ -29,13 +29,12 @@ Choices where the paper is silent, each written where it acts:
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from ga_drive_env.kernels.chs import heading_curvature, wrap_ds
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
+from ga_drive_env.kernels.fastmath import exp_clamped
 from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, propagate
 from ga_drive_env.state import (
     IU_DDELTA,
@@ -54,34 +53,35 @@ EXP_CAP = 50.0
 """Exponent above which the soft-constraint exponential continues linearly [-]."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def soft_exp(arg):
-    """``exp(arg)`` up to ``EXP_CAP``, then its tangent line there (finite for any ``arg``)."""
-    if arg <= EXP_CAP:
-        return math.exp(arg)
-    return math.exp(EXP_CAP) * (1.0 + (arg - EXP_CAP))
+    """``exp(arg)`` up to ``EXP_CAP``, then its tangent line there (finite for any ``arg``).
+
+    A polynomial exponential (:func:`ga_drive_env.kernels.fastmath.exp_clamped`, relative error
+    below 3e-14), so the planners' loops over candidates vectorise; below ``-EXP_LIMIT`` it
+    stays at ``exp(-EXP_LIMIT)`` (2e-22), a slack of more than 50 / p_i.
+    """
+    e = exp_clamped(min(arg, EXP_CAP))
+    return e if arg <= EXP_CAP else e * (1.0 + (arg - EXP_CAP))
 
 
-@njit(cache=True)
-def state_cost(x, v_ref, c):
-    """L_state of eq:GA_cost2 [1/s] for state ``x`` (NX,) and reference speed ``v_ref`` [m/s]."""
-    dv = x[IX_VX] - v_ref
-    return (c.w2 * x[IX_Y] ** 2 + c.w4 * dv * dv + c.w5 * x[IX_VY] ** 2
-            + c.w6 * x[IX_OMEGA] ** 2 + c.w7 * x[IX_DELTA] ** 2 + c.w8 * x[IX_TAU] ** 2)
+@njit(cache=True, inline="always")
+def state_terms(y, vx, vy, omega, delta, tau, v_ref, c):
+    """L_state of eq:GA_cost2 [1/s] from the state's components (SI) and v_ref [m/s]."""
+    dv = vx - v_ref
+    return (c.w2 * y * y + c.w4 * dv * dv + c.w5 * vy * vy + c.w6 * omega * omega
+            + c.w7 * delta * delta + c.w8 * tau * tau)
 
 
-@njit(cache=True)
-def input_cost(u, c):
-    """L_U of eq:GA_cost3 [1/s] for input rates ``u`` (NU,) [rad/s, N m/s]."""
-    return c.s1 * u[IU_DDELTA] ** 2 + c.s2 * u[IU_DTAU] ** 2
+@njit(cache=True, inline="always")
+def input_terms(u1, u2, c):
+    """L_U of eq:GA_cost3 [1/s] for the input rates [rad/s, N m/s]."""
+    return c.s1 * u1 * u1 + c.s2 * u2 * u2
 
 
-@njit(cache=True)
-def state_constraint_cost(x, c):
+@njit(cache=True, inline="always")
+def state_constraint_terms(y, delta, tau, c):
     """Terms Z_1..Z_6 of eq:GA_cost4 (y, delta, tau slacks of eq:GA_const2) [1/s]."""
-    y = x[IX_Y]
-    delta = x[IX_DELTA]
-    tau = x[IX_TAU]
     return (soft_exp(1.0 - c.p_yl * (y - c.b_yl)) + soft_exp(1.0 - c.p_yh * (c.b_yh - y))
             + soft_exp(1.0 - c.p_delta * (delta - c.delta_min))
             + soft_exp(1.0 - c.p_delta * (c.delta_max - delta))
@@ -89,15 +89,38 @@ def state_constraint_cost(x, c):
             + soft_exp(1.0 - c.p_tau * (c.tau_max - tau)))
 
 
-@njit(cache=True)
-def input_constraint_cost(u, c):
+@njit(cache=True, inline="always")
+def input_constraint_terms(u1, u2, c):
     """Terms Z_7..Z_10 of eq:GA_cost4 (input-rate slacks of eq:GA_const2) [1/s]."""
-    u1 = u[IU_DDELTA]
-    u2 = u[IU_DTAU]
     return (soft_exp(1.0 - c.p_u1 * (u1 - c.ddelta_min))
             + soft_exp(1.0 - c.p_u1 * (c.ddelta_max - u1))
             + soft_exp(1.0 - c.p_u2 * (u2 - c.dtau_min))
             + soft_exp(1.0 - c.p_u2 * (c.dtau_max - u2)))
+
+
+@njit(cache=True)
+def state_cost(x, v_ref, c):
+    """L_state of eq:GA_cost2 [1/s] for state ``x`` (NX,) and reference speed ``v_ref`` [m/s]."""
+    return state_terms(x[IX_Y], x[IX_VX], x[IX_VY], x[IX_OMEGA], x[IX_DELTA], x[IX_TAU], v_ref,
+                       c)
+
+
+@njit(cache=True)
+def input_cost(u, c):
+    """L_U of eq:GA_cost3 [1/s] for input rates ``u`` (NU,) [rad/s, N m/s]."""
+    return input_terms(u[IU_DDELTA], u[IU_DTAU], c)
+
+
+@njit(cache=True)
+def state_constraint_cost(x, c):
+    """Terms Z_1..Z_6 of eq:GA_cost4 [1/s] for state ``x`` (NX,)."""
+    return state_constraint_terms(x[IX_Y], x[IX_DELTA], x[IX_TAU], c)
+
+
+@njit(cache=True)
+def input_constraint_cost(u, c):
+    """Terms Z_7..Z_10 of eq:GA_cost4 [1/s] for input rates ``u`` (NU,)."""
+    return input_constraint_terms(u[IU_DDELTA], u[IU_DTAU], c)
 
 
 @njit(cache=True)

@@ -53,9 +53,58 @@ RK4_STABLE_STEP = 2.5
 """Largest |lambda| dt kept for explicit RK4 (its real-axis limit is 2.785) [-]."""
 
 
+@njit(cache=True, inline="always")
+def body_rates(y, vx, vy, omega, tau, s_e, c_e, s_d, c_d, kappa, f_fc, f_rc, p):
+    """eq:GA_model without the actuators: the rates of s, y, psi, V_x, V_y, omega.
+
+    The plant and the planners share this function and :func:`actuator_rates` (one model);
+    the plant passes exact Pacejka forces and ``math`` sines, the planners tabulated forces
+    and polynomial sines (:mod:`ga_drive_env.kernels.planner_model`). Branch-free, so a loop
+    over candidates that calls it vectorises.
+
+    Args:
+        y: lateral offset [m].
+        vx: longitudinal speed [m/s].
+        vy: lateral speed [m/s].
+        omega: yaw rate [rad/s].
+        tau: torque on each rear wheel [N m].
+        s_e: sin(psi - theta_c), theta_c the road heading at ``s`` [-].
+        c_e: cos(psi - theta_c) [-].
+        s_d: sin(delta) [-].
+        c_d: cos(delta) [-].
+        kappa: road curvature at ``s`` [1/m].
+        f_fc: lateral force of one front tyre (eq:GA_model3) [N].
+        f_rc: lateral force of one rear tyre [N].
+        p: :class:`ga_drive_env.vehicle.VehicleKernelParams`.
+
+    Returns:
+        ``(s', y', psi', V_x', V_y', omega')`` [SI].
+    """
+    # cos(theta_c) (V_x cos psi - V_y sin psi) + sin(theta_c) (...) = V_x cos(e) - V_y sin(e)
+    s_dot = (vx * c_e - vy * s_e) / max(1.0 - kappa * y, MIN_FRAME_SCALE)
+    y_dot = vx * s_e + vy * c_e
+    # & rather than and: a short-circuit branch stops the vectorisation
+    fade = max(vx, 0.0) / V_BRAKE_FADE if (tau < 0.0) & (vx < V_BRAKE_FADE) else 1.0
+    f_rl = tau / p.r_r * fade
+    f_aero = p.c_aero * vx * abs(vx)
+    vx_dot = omega * vy + (2.0 * f_rl - 2.0 * f_fc * s_d - f_aero) / p.m
+    vy_dot = -omega * vx + (2.0 * f_rc + 2.0 * f_fc * c_d) / p.m
+    omega_dot = 2.0 / p.j * (-f_rc * p.l_r + f_fc * p.l_f * c_d)
+    return s_dot, y_dot, omega, vx_dot, vy_dot, omega_dot
+
+
+@njit(cache=True, inline="always")
+def actuator_rates(delta, tau, ddelta, dtau, p):
+    """Rates of delta and tau [rad/s, N m/s]: the inputs, zero when pushing past a bound."""
+    steer_stop = (((delta >= p.delta_max) & (ddelta > 0.0))
+                  | ((delta <= -p.delta_max) & (ddelta < 0.0)))
+    torque_stop = ((tau >= p.tau_max) & (dtau > 0.0)) | ((tau <= p.tau_min) & (dtau < 0.0))
+    return 0.0 if steer_stop else ddelta, 0.0 if torque_stop else dtau
+
+
 @njit(cache=True)
 def derivatives(x, u, theta_c, kappa, p, out):
-    """Write dx/dt of eq:GA_model into ``out`` (NX,).
+    """Write dx/dt of eq:GA_model, with the exact Pacejka tyres, into ``out`` (NX,).
 
     Args:
         x: (NX,) state, layout of :mod:`ga_drive_env.state`.
@@ -65,41 +114,15 @@ def derivatives(x, u, theta_c, kappa, p, out):
         p: :class:`ga_drive_env.vehicle.VehicleKernelParams`.
         out: (NX,) written with the time derivative.
     """
-    y = x[IX_Y]
     vx = x[IX_VX]
-    vy = x[IX_VY]
-    omega = x[IX_OMEGA]
     delta = x[IX_DELTA]
-    tau = x[IX_TAU]
-    # cos(theta_c) (V_x cos psi - V_y sin psi) + sin(theta_c) (...) = V_x cos(e) - V_y sin(e)
     e_psi = x[IX_PSI] - theta_c
-    c_e = math.cos(e_psi)
-    s_e = math.sin(e_psi)
-    out[IX_S] = (vx * c_e - vy * s_e) / max(1.0 - kappa * y, MIN_FRAME_SCALE)
-    out[IX_Y] = vx * s_e + vy * c_e
-    out[IX_PSI] = omega
-
-    alpha_f, alpha_r = slip_angles(vx, vy, omega, delta, p)
-    f_fc = lateral_force(alpha_f, p)
-    f_rc = lateral_force(alpha_r, p)
-    f_rl = tau / p.r_r
-    if tau < 0.0 and vx < V_BRAKE_FADE:
-        f_rl *= max(vx, 0.0) / V_BRAKE_FADE
-    f_aero = p.c_aero * vx * abs(vx)
-    s_d = math.sin(delta)
-    c_d = math.cos(delta)
-    out[IX_VX] = omega * vy + (2.0 * f_rl - 2.0 * f_fc * s_d - f_aero) / p.m
-    out[IX_VY] = -omega * vx + (2.0 * f_rc + 2.0 * f_fc * c_d) / p.m
-    out[IX_OMEGA] = 2.0 / p.j * (-f_rc * p.l_r + f_fc * p.l_f * c_d)
-
-    ddelta = u[IU_DDELTA]
-    if (delta >= p.delta_max and ddelta > 0.0) or (delta <= -p.delta_max and ddelta < 0.0):
-        ddelta = 0.0
-    dtau = u[IU_DTAU]
-    if (tau >= p.tau_max and dtau > 0.0) or (tau <= p.tau_min and dtau < 0.0):
-        dtau = 0.0
-    out[IX_DELTA] = ddelta
-    out[IX_TAU] = dtau
+    alpha_f, alpha_r = slip_angles(vx, x[IX_VY], x[IX_OMEGA], delta, p)
+    r = body_rates(x[IX_Y], vx, x[IX_VY], x[IX_OMEGA], x[IX_TAU], math.sin(e_psi),
+                   math.cos(e_psi), math.sin(delta), math.cos(delta), kappa,
+                   lateral_force(alpha_f, p), lateral_force(alpha_r, p), p)
+    out[IX_S], out[IX_Y], out[IX_PSI], out[IX_VX], out[IX_VY], out[IX_OMEGA] = r
+    out[IX_DELTA], out[IX_TAU] = actuator_rates(delta, x[IX_TAU], u[IU_DDELTA], u[IU_DTAU], p)
 
 
 @njit(cache=True)

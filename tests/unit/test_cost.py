@@ -22,6 +22,7 @@ from ga_drive_env.kernels.cost import (
     trajectory_cost,
 )
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
+from ga_drive_env.kernels.fastmath import EXP_LIMIT
 from ga_drive_env.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 
@@ -112,9 +113,11 @@ def test_exp_penalty_is_e_at_the_bound_and_negligible_far_inside():
 
 
 def test_soft_exp_is_exp_below_the_cap_then_linear_and_finite():
-    assert soft_exp(3.0) == math.exp(3.0)
-    assert soft_exp(EXP_CAP) == math.exp(EXP_CAP)
-    assert soft_exp(EXP_CAP + 10.0) == pytest.approx(math.exp(EXP_CAP) * 11.0, rel=1e-14)
+    assert soft_exp(3.0) == pytest.approx(math.exp(3.0), rel=3e-14)  # polynomial exp
+    assert soft_exp(-20.0) == pytest.approx(math.exp(-20.0), rel=3e-14)
+    assert soft_exp(EXP_CAP) == pytest.approx(math.exp(EXP_CAP), rel=3e-14)
+    assert soft_exp(EXP_CAP + 10.0) == pytest.approx(math.exp(EXP_CAP) * 11.0, rel=3e-14)
+    assert soft_exp(-1e6) == pytest.approx(math.exp(-EXP_LIMIT), rel=3e-14)  # floored, > 0
     assert math.isfinite(soft_exp(1e12))
     assert soft_exp(1e12) > soft_exp(1e11)
 

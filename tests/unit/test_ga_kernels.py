@@ -9,7 +9,7 @@ import pytest
 from ga_drive_env.cost import CostWeights, cost_params
 from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
-from ga_drive_env.kernels.vehicle import rollout
+from ga_drive_env.kernels.planner_model import rollout, tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 from planners.ga_kernels import (
@@ -31,6 +31,7 @@ from planners.ga_mpc import GAConfig
 
 VEHICLE = VehicleParams()
 VP = VEHICLE.kernel()
+TYRE = tyre_table(VP.b, VP.c, VP.e)
 CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
 G = GAConfig().kernel()
 PAPER = G._replace(add_mut=0.0)  # the paper's purely multiplicative mutation
@@ -48,7 +49,7 @@ def run_plan(x0, seed, obstacles=None, previous=None, g=G, track=None):
     states = np.empty((g.n_steps + 1, 8))
     inputs = np.empty((g.n_steps, 2))
     history = np.empty(g.n_gen)
-    cost, n_bad = plan(x0, 8.0, obstacles, previous, g, track, VP, CP,
+    cost, n_bad = plan(x0, 8.0, obstacles, previous, g, track, VP, TYRE, CP,
                        np.random.default_rng(seed), best, states, inputs, history)
     return cost, n_bad, best, states, inputs, history
 
@@ -209,11 +210,11 @@ def test_fused_evaluation_equals_trajectory_cost_of_the_rollout():
     predictions = np.empty((21, 1, NO))
     predict_obstacles(obstacles, 20, 0.12, track.length, predictions)
     costs = np.empty(2)
-    evaluate_population(x0, inputs, 0, 8.0, predictions, 0.06, 2, track, VP, CP, costs)
+    evaluate_population(x0, inputs, 0, 8.0, predictions, 0.06, 2, track, VP, TYRE, CP, costs)
     for j in range(2):
         clipped = np.clip(inputs[j], [-1.0, -5000.0], [1.0, 5000.0])
         states = np.empty((21, 8))
-        rollout(x0, clipped, 0.06, 2, track, VP, states, np.empty((5, 8)))
+        rollout(x0, clipped, 0.06, 2, track, VP, TYRE, states)
         assert costs[j] == pytest.approx(
             trajectory_cost(states, inputs[j], 8.0, predictions, track, CP), rel=1e-12)
 
@@ -256,12 +257,13 @@ def test_plan_beats_doing_nothing_and_returns_its_prediction():
     cost, _, best, states, inputs, history = run_plan(x0, 0, track=track)
     zero = np.zeros((1, 20, 2))
     idle = np.empty(1)
-    evaluate_population(x0, zero, 0, 8.0, np.empty((21, 0, NO)), 0.06, 2, track, VP, CP, idle)
+    evaluate_population(x0, zero, 0, 8.0, np.empty((21, 0, NO)), 0.06, 2, track, VP, TYRE, CP,
+                        idle)
     assert cost < 0.5 * idle[0]
     assert inputs[0, 0] == pytest.approx(best[1])  # the applied input is b
     assert inputs[0, 0] < 0.0  # steers right, back towards the centre
     states_ref = np.empty((21, 8))
-    rollout(x0, inputs, 0.06, 2, track, VP, states_ref, np.empty((5, 8)))
+    rollout(x0, inputs, 0.06, 2, track, VP, TYRE, states_ref)
     np.testing.assert_array_equal(states, states_ref)
     assert np.all(np.abs(inputs[:, 0]) <= 1.0) and np.all(np.abs(inputs[:, 1]) <= 5000.0)
 

@@ -1,13 +1,16 @@
-"""The planner's model (RK4 at 0.06 s) against the plant (RK4 at 0.01 s) over a horizon.
+"""The planners' model (RK4 at 0.06 s) against the plant (RK4 at 0.01 s) over a horizon.
 
-Same equations and the same nominal friction on both sides, so the difference is the
-integration error of the planner's coarser step. Measured over the 2.4 s horizon (20 x 0.12 s)
-on the cases below: at most 3.2 cm in s, 0.84 cm in y, 0.67 mrad in psi and 1.6 cm/s in V_x,
-all in the 18 m/s full-braking case (it ends near 2.6 m/s, where the stiff tyres make the
-sub-stepping switch within a step); every other case stays below 0.1 mm and 0.1 mm/s. The
-asserted bounds (5 cm, 2 cm, 2 mrad, 3 cm/s) are those worst figures rounded up: a regression
-in the model or the sub-stepping shows, and 5 cm of prediction error on a 3.5 m corridor is
-harmless to the planner.
+Same equations and the same nominal friction on both sides; the planners' side
+(:mod:`ga_drive_env.kernels.planner_model`) adds the coarser step, its own sub-step rule, the
+tabulated tyre and polynomial sines. Measured over the 2.4 s horizon (20 x 0.12 s) on the
+cases below: at most 3.2 cm in s, 0.84 cm in y, 0.67 mrad in psi and 1.6 cm/s in V_x, all in
+the 18 m/s full-braking case (it ends near 2.6 m/s, where the stiff tyres make the
+sub-stepping switch within a step) and the same as with the plant's own kernels at 0.06 s;
+next, the 4 m/s turn of radius 5.3 m: 0.45 mm in s, 0.65 mm in y (one sub-step per 0.06 s
+where the plant's rule takes two); every other case stays below 0.05 mm. The asserted bounds
+(5 cm, 2 cm, 2 mrad, 3 cm/s) are those worst figures rounded up: a regression in the model or
+the sub-stepping shows, and 5 cm of prediction error on a 3.5 m corridor is harmless to the
+planner.
 """
 
 import math
@@ -16,11 +19,14 @@ import numpy as np
 import pytest
 
 from ga_drive_env.kernels.chs import TrackTable
+from ga_drive_env.kernels.planner_model import rollout as planner_rollout
+from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.kernels.vehicle import rollout
 from ga_drive_env.vehicle import VehicleParams
 from planners.ga_kernels import candidate_inputs
 
 VP = VehicleParams().kernel()
+TYRE = tyre_table(VP.b, VP.c, VP.e)
 # bounds [m, m, rad, m/s] on |s|, |y|, |psi|, |V_x| errors over the horizon
 BOUNDS = np.array([0.05, 0.02, 2e-3, 0.03])
 
@@ -56,7 +62,7 @@ def prediction_error(track, psi0, x0, genes):
     model = np.empty((21, 8))
     plant = np.empty((21, 8))
     work = np.empty((5, 8))
-    rollout(x0, inputs, 0.06, 2, track, VP, model, work)  # the planner: 0.06 s, 2 per step
+    planner_rollout(x0, inputs, 0.06, 2, track, VP, TYRE, model)  # 0.06 s, 2 per step
     rollout(x0, inputs, 0.01, 12, track, VP, plant, work)  # the plant: 0.01 s
     return np.abs(model - plant)[:, :4].max(axis=0), plant
 

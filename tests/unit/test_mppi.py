@@ -7,6 +7,7 @@ import pytest
 
 from ga_drive_env.cost import CostWeights, cost_params
 from ga_drive_env.kernels.chs import TrackTable
+from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 from planners.context import PolicyContext
@@ -21,6 +22,7 @@ from planners.mppi import (
 
 VEHICLE = VehicleParams()
 VP = VEHICLE.kernel()
+TYRE = tyre_table(VP.b, VP.c, VP.e)
 CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
 M = MPPIConfig().kernel()
 
@@ -45,8 +47,8 @@ def run_plan(x0, seed, m=M, nominal=None):
     nominal = np.zeros((m.n_steps, 2)) if nominal is None else nominal.copy()
     states = np.empty((m.n_steps + 1, 8))
     history = np.empty(m.n_iter)
-    cost, n_bad = mppi_plan(x0, 8.0, np.zeros((0, NO)), nominal, m, straight(), VP, CP,
-                            np.random.default_rng(seed), states, history)
+    cost, n_bad = mppi_plan(x0, 8.0, np.zeros((0, NO)), nominal, m, straight(), VP, TYRE,
+                            CP, np.random.default_rng(seed), states, history)
     return cost, n_bad, nominal, states
 
 
