@@ -9,21 +9,19 @@ from scratch in its worker).
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
-from tqdm.auto import tqdm
 
 from ga_drive_env import ENV_ID
 from ga_drive_env.scenarios import get_scenario
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
 from planners.metrics import episode_metrics
+from planners.pool import run_jobs
 from planners.registry import make_policy, validate_policy_name
 
 
@@ -208,25 +206,8 @@ class EvalConfig:
 def evaluate(config: EvalConfig, progress: bool = True) -> list[EpisodeResult]:
     """Run every episode of ``config``; a tqdm bar counts episodes."""
     specs = config.episodes()
-    bar = tqdm(total=len(specs), desc="episodes", unit="ep", disable=not progress)
-    results: list[EpisodeResult] = []
-    try:
-        if config.workers == 1:
-            for spec in specs:
-                bar.set_postfix_str(f"{spec.policy} {spec.scenario} v={spec.v_ref:g}")
-                results.append(run_spec(spec, config.record_plans))
-                bar.update()
-        else:
-            # spawn, not fork: numba's OpenMP threads may already run in this process
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(config.workers, mp_context=context) as pool:
-                futures = [pool.submit(run_spec, s, config.record_plans) for s in specs]
-                for future in futures:
-                    results.append(future.result())
-                    bar.update()
-    finally:
-        bar.close()
-    return results
+    return run_jobs(run_spec, [(s, config.record_plans) for s in specs], config.workers,
+                    [f"{s.policy} {s.scenario} v={s.v_ref:g}" for s in specs], progress)
 
 
 def summary_rows(results: Sequence[EpisodeResult]) -> list[dict]:

@@ -14,15 +14,12 @@ its own to report).
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from ga_drive_env.highway_track import racetrack_track
 from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
@@ -42,6 +39,7 @@ from planners.highway_bridge import (
     make_highway_env,
 )
 from planners.metrics import episode_metrics
+from planners.pool import run_jobs
 from planners.registry import make_policy, validate_policy_name
 from planners.report import markdown_table
 
@@ -170,26 +168,9 @@ def run_highway_spec(spec: EpisodeSpec, bridge_config: BridgeConfig,
 def evaluate_highway(config: HighwayEvalConfig, progress: bool = True) -> list[EpisodeResult]:
     """Run every episode of ``config``, serially or in a spawn process pool (same results)."""
     specs = config.episodes()
-    keep = [config.record_plans and s.seed == config.seeds[0] for s in specs]
-    bar = tqdm(total=len(specs), desc="episodes", unit="ep", disable=not progress)
-    results: list[EpisodeResult] = []
-    try:
-        if config.workers == 1:
-            for spec, plans in zip(specs, keep, strict=True):
-                bar.set_postfix_str(f"{spec.policy} seed {spec.seed}")
-                results.append(run_highway_spec(spec, config.bridge, plans))
-                bar.update()
-        else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(config.workers, mp_context=context) as pool:
-                futures = [pool.submit(run_highway_spec, s, config.bridge, plans)
-                           for s, plans in zip(specs, keep, strict=True)]
-                for future in futures:
-                    results.append(future.result())
-                    bar.update()
-    finally:
-        bar.close()
-    return results
+    jobs = [(s, config.bridge, config.record_plans and s.seed == config.seeds[0]) for s in specs]
+    return run_jobs(run_highway_spec, jobs, config.workers,
+                    [f"{s.policy} seed {s.seed}" for s in specs], progress)
 
 
 def policy_summary(results: Sequence[EpisodeResult]) -> list[dict]:
