@@ -1,9 +1,14 @@
-"""What a policy may know about the world: public track, nominal vehicle, control period."""
+"""What a policy may know: public track, nominal vehicle, control period, each step's info."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from ga_drive_env.info import StepInfo
+from ga_drive_env.obstacles import NO
+from ga_drive_env.state import NX
 from ga_drive_env.track import Track
 from ga_drive_env.vehicle import VehicleParams
 
@@ -37,3 +42,16 @@ class PolicyContext:
         base = env.unwrapped
         return cls(track=base.track, vehicle=base.nominal_vehicle, dt=base.dt,
                    action_mode=base.config.action_mode)
+
+
+def parse_info(info: StepInfo) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(state (NX,), obstacles (K, NO), v_ref)`` from ``info`` as float64, shapes checked.
+
+    Raises:
+        ValueError: naming the key whose shape is wrong.
+    """
+    state = np.ascontiguousarray(info["state"], dtype=np.float64)
+    if state.shape != (NX,):
+        raise ValueError(f"info['state'] must have shape ({NX},), got {state.shape}")
+    obstacles = np.ascontiguousarray(info["obstacles"], dtype=np.float64).reshape(-1, NO)
+    return state, obstacles, float(info["v_ref"])

@@ -18,33 +18,30 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
 from ga_drive_env.action import action_for_rates
-from ga_drive_env.cost import CostKernelParams, CostWeights
+from ga_drive_env.cost import CostKernelParams
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.planner_model import tyre_table
-from ga_drive_env.obstacles import NO
 from ga_drive_env.state import NU, NX
 from planners.base import Plan
-from planners.context import PolicyContext
+from planners.context import PolicyContext, parse_info
 from planners.ga_kernels import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
 from planners.ga_kernels import plan as ga_plan
+from planners.horizon import HorizonConfig
 
 
 @dataclass(frozen=True)
-class GAConfig:
-    """Settings of the GA-MPC planner (paper §IV; defaults of SPEC §7)."""
+class GAConfig(HorizonConfig):
+    """Settings of the GA-MPC planner (paper §IV; defaults of SPEC §7).
 
-    n_steps: int = 20
-    """Horizon N, number of horizon steps [-]."""
-    dt: float = 0.12
-    """Horizon step [s]; must equal ``weights.dt``."""
-    model_dt: float = 0.06
-    """Model integration step inside a horizon step [s]; ``dt`` must be a multiple of it."""
+    The horizon, model step and weights are :class:`planners.horizon.HorizonConfig`'s.
+    """
+
     n_pop: int = 50
     """Population size N_pop [-]; at least 12 (elite, 9 variational, one crossover pair)."""
     n_gen: int = 10
@@ -58,8 +55,6 @@ class GAConfig:
     input_limits: tuple[float, float] = (1.0, 5000.0)
     """lim_u1 [rad/s], lim_u2 [N m/s] of the random candidates (eq:GA_prob3); at most the
     vehicle's rate bounds."""
-    weights: CostWeights = field(default_factory=CostWeights)
-    """Cost weights of eq:GA_cost1..eq:GA_cost6."""
     shift_previous: bool = False
     """Option: shift the previous solution by the elapsed control period before reusing it."""
     additive_mutation: float = 0.05
@@ -72,27 +67,13 @@ class GAConfig:
     the accumulated stage cost by a third (0.24 to 0.16)."""
 
     def __post_init__(self) -> None:
-        for name in ("n_steps", "n_pop", "n_gen"):
+        super().__post_init__()
+        for name in ("n_pop", "n_gen"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"GAConfig.{name} must be an integer >= 1, got {value!r}")
         if self.n_pop < N_KEPT + 2:
             raise ValueError(f"GAConfig.n_pop must be >= {N_KEPT + 2}, got {self.n_pop}")
-        if self.n_steps < 2:
-            raise ValueError(f"GAConfig.n_steps must be >= 2, got {self.n_steps}")
-        for name in ("dt", "model_dt"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"GAConfig.{name} must be finite and > 0, got {value!r}")
-        ratio = self.dt / self.model_dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"GAConfig.dt ({self.dt}) must be a multiple of "
-                             f"GAConfig.model_dt ({self.model_dt})")
-        if not isinstance(self.weights, CostWeights):
-            raise ValueError(f"GAConfig.weights must be CostWeights, got {self.weights!r}")
-        if abs(self.weights.dt - self.dt) > 1e-12:
-            raise ValueError(f"GAConfig.dt ({self.dt}) must equal GAConfig.weights.dt "
-                             f"({self.weights.dt})")
         for name, lo, hi in (("var", 0.0, 1.0), ("mut_threshold", 0.0, 1.0),
                              ("mut_range", 0.0, 1.0), ("additive_mutation", 0.0, 1.0)):
             value = getattr(self, name)
@@ -102,11 +83,6 @@ class GAConfig:
                 or not all(math.isfinite(v) and v > 0 for v in self.input_limits)):
             raise ValueError(f"GAConfig.input_limits must be two finite values > 0, "
                              f"got {self.input_limits!r}")
-
-    @property
-    def n_sub(self) -> int:
-        """Model steps per horizon step [-]."""
-        return round(self.dt / self.model_dt)
 
     @cached_property
     def _kernel(self) -> GAKernelParams:
@@ -119,19 +95,6 @@ class GAConfig:
     def kernel(self) -> GAKernelParams:
         """The settings as the NamedTuple the GA kernels take (built once)."""
         return self._kernel
-
-
-def parse_info(info: StepInfo) -> tuple[np.ndarray, np.ndarray, float]:
-    """``(state (NX,), obstacles (K, NO), v_ref)`` from ``info`` as float64, shapes checked.
-
-    Raises:
-        ValueError: naming the key whose shape is wrong.
-    """
-    state = np.ascontiguousarray(info["state"], dtype=np.float64)
-    if state.shape != (NX,):
-        raise ValueError(f"info['state'] must have shape ({NX},), got {state.shape}")
-    obstacles = np.ascontiguousarray(info["obstacles"], dtype=np.float64).reshape(-1, NO)
-    return state, obstacles, float(info["v_ref"])
 
 
 def shift_ramp(genes: np.ndarray, fraction: float) -> np.ndarray:

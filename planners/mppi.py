@@ -25,7 +25,7 @@ Noise is drawn serially from the ``np.random.Generator``; rollouts run in parall
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
@@ -33,16 +33,15 @@ import numpy as np
 from numba import njit
 
 from ga_drive_env.action import action_for_rates
-from ga_drive_env.cost import CostWeights
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
 from ga_drive_env.kernels.planner_model import rollout, tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
 from planners.base import Plan
-from planners.context import PolicyContext
+from planners.context import PolicyContext, parse_info
 from planners.ga_kernels import evaluate_population
-from planners.ga_mpc import parse_info
+from planners.horizon import HorizonConfig
 
 
 class MppiKernelParams(NamedTuple):
@@ -59,15 +58,12 @@ class MppiKernelParams(NamedTuple):
 
 
 @dataclass(frozen=True)
-class MPPIConfig:
-    """Settings of the MPPI planner (horizon and budget equal to the GA's defaults)."""
+class MPPIConfig(HorizonConfig):
+    """Settings of the MPPI planner (horizon and budget equal to the GA's defaults).
 
-    n_steps: int = 20
-    """Horizon N [-]."""
-    dt: float = 0.12
-    """Horizon step [s]; must equal ``weights.dt``."""
-    model_dt: float = 0.06
-    """Model step [s]; ``dt`` must be a multiple of it."""
+    The horizon, model step and weights are :class:`planners.horizon.HorizonConfig`'s.
+    """
+
     n_samples: int = 500
     """Sampled trajectories per iteration [-]."""
     n_iter: int = 1
@@ -76,27 +72,18 @@ class MPPIConfig:
     """lambda of the exponential weights [-] (same unit as L_tot)."""
     sigma: tuple[float, float] = (0.3, 1500.0)
     """Noise standard deviation on the input rates [rad/s, N m/s]."""
-    weights: CostWeights = field(default_factory=CostWeights)
-    """Cost weights of eq:GA_cost1..eq:GA_cost6 (shared with GA-MPC)."""
 
     def __post_init__(self) -> None:
-        for name in ("n_steps", "n_samples", "n_iter"):
+        super().__post_init__()
+        for name in ("n_samples", "n_iter"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"MPPIConfig.{name} must be an integer >= 1, got {value!r}")
         if self.n_samples < 2:
             raise ValueError(f"MPPIConfig.n_samples must be >= 2, got {self.n_samples}")
-        for name in ("dt", "model_dt", "temperature"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"MPPIConfig.{name} must be finite and > 0, got {value!r}")
-        ratio = self.dt / self.model_dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"MPPIConfig.dt ({self.dt}) must be a multiple of "
-                             f"MPPIConfig.model_dt ({self.model_dt})")
-        if not isinstance(self.weights, CostWeights) or abs(self.weights.dt - self.dt) > 1e-12:
-            raise ValueError(f"MPPIConfig.weights must be CostWeights with dt = {self.dt}, "
-                             f"got {self.weights!r}")
+        if not (math.isfinite(self.temperature) and self.temperature > 0):
+            raise ValueError(f"MPPIConfig.temperature must be finite and > 0, "
+                             f"got {self.temperature!r}")
         if len(self.sigma) != 2 or not all(math.isfinite(v) and v > 0 for v in self.sigma):
             raise ValueError(f"MPPIConfig.sigma must be two finite values > 0, got {self.sigma!r}")
 
@@ -105,8 +92,7 @@ class MPPIConfig:
         return MppiKernelParams(
             n_steps=self.n_steps, n_samples=self.n_samples, n_iter=self.n_iter,
             temperature=self.temperature, sigma_u1=float(self.sigma[0]),
-            sigma_u2=float(self.sigma[1]), model_dt=self.model_dt,
-            n_sub=round(self.dt / self.model_dt))
+            sigma_u2=float(self.sigma[1]), model_dt=self.model_dt, n_sub=self.n_sub)
 
     def kernel(self) -> MppiKernelParams:
         """The settings as the NamedTuple the MPPI kernel takes (built once)."""

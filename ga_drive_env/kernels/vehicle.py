@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ga_drive_env.kernels.chs import heading_curvature
@@ -179,9 +178,13 @@ def stiffness_rate(vx, p):
 
 @njit(cache=True)
 def n_stable_substeps(vx, dt, p):
-    """Smallest number of RK4 sub-steps of ``dt`` [s] that keeps |lambda| h <= 2.5."""
-    n = int(math.ceil(dt * stiffness_rate(vx, p) / RK4_STABLE_STEP))
-    return max(n, 1)
+    """Smallest number of RK4 sub-steps of ``dt`` [s] that keeps |lambda| h <= 2.5.
+
+    1 for a non-finite speed: the step then yields NaN, which the env reports, instead of
+    ``int(nan)``, which is undefined.
+    """
+    n = math.ceil(dt * stiffness_rate(vx, p) / RK4_STABLE_STEP)
+    return max(int(n), 1) if math.isfinite(n) else 1
 
 
 @njit(cache=True)
@@ -228,20 +231,3 @@ def rollout(x0, inputs, dt, n_sub, track, p, states, work):
     for k in range(inputs.shape[0]):
         integrate(states[k], inputs[k], dt, n_sub, track, p, states[k + 1], work)
 
-
-@njit(cache=True)
-def rollout_batch(x0, inputs, dt, n_sub, track, p, states):
-    """Roll a population of input sequences from one initial state.
-
-    Args:
-        x0: (NX,) initial state.
-        inputs: (P, N, NU) inputs [rad/s, N m/s].
-        dt: model step [s].
-        n_sub: model steps per interval.
-        track: track table.
-        p: vehicle kernel parameters.
-        states: (P, N + 1, NX) written with each member's trajectory.
-    """
-    work = np.empty((5, NX))
-    for j in range(inputs.shape[0]):
-        rollout(x0, inputs[j], dt, n_sub, track, p, states[j], work)

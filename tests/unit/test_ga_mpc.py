@@ -50,6 +50,7 @@ def policy_on(track, **kw):
 @pytest.mark.parametrize(("kw", "field"), [
     ({"n_pop": 11}, "GAConfig.n_pop"),
     ({"n_gen": 0}, "GAConfig.n_gen"),
+    ({"n_steps": 1}, "GAConfig.n_steps"),
     ({"model_dt": 0.05}, "GAConfig.dt"),
     ({"dt": 0.06, "model_dt": 0.06}, "GAConfig.dt"),
     ({"mut_threshold": 1.5}, "GAConfig.mut_threshold"),

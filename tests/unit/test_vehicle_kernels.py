@@ -9,8 +9,6 @@ from ga_drive_env.kernels.vehicle import (
     integrate,
     n_stable_substeps,
     rk4_step,
-    rollout,
-    rollout_batch,
 )
 from ga_drive_env.state import IX_OMEGA, IX_PSI, IX_VX, IX_VY, IX_Y, NX
 from ga_drive_env.vehicle import GRAVITY, VehicleParams
@@ -158,18 +156,9 @@ def test_substeps_grow_at_low_speed():
     assert n_stable_substeps(0.0, 0.06, K) >= math.ceil(0.06 * rate / 2.785)
 
 
-def test_batch_and_scalar_rollouts_agree_bit_for_bit():
-    rng = np.random.default_rng(3)
-    x0 = np.array([5.0, 0.1, 0.0, 6.0, 0.0, 0.0, 0.0, 0.0])
-    inputs = rng.uniform(-1, 1, (7, 20, 2)) * np.array([1.0, 5000.0])
-    track = TrackTable(1000.0, 1.0, np.linspace(0, 2 * np.pi, 1001), np.full(1001, 0.01))
-    batch = np.empty((7, 21, NX))
-    rollout_batch(x0, inputs, 0.06, 2, track, K, batch)
-    single = np.empty((21, NX))
-    work = np.empty((5, NX))
-    for j in range(7):
-        rollout(x0, inputs[j], 0.06, 2, track, K, single, work)
-        np.testing.assert_array_equal(batch[j], single)
+def test_substeps_of_a_non_finite_speed_is_one():
+    assert n_stable_substeps(math.nan, 0.01, K) == 1
+    assert n_stable_substeps(math.inf, 0.01, K) == 1
 
 
 def test_low_speed_turn_radius_tends_to_kinematic():

@@ -1,0 +1,51 @@
+"""The prediction horizon and cost of the sampling planners (GA-MPC and MPPI share it)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ga_drive_env.cost import CostWeights
+
+
+@dataclass(frozen=True)
+class HorizonConfig:
+    """N steps of ``dt``, the model integrated at ``model_dt``, scored with ``weights``.
+
+    Subclasses add their own fields; errors name the subclass (``GAConfig.dt ...``).
+    """
+
+    n_steps: int = 20
+    """Horizon N, number of horizon steps [-]."""
+    dt: float = 0.12
+    """Horizon step [s]; must equal ``weights.dt``."""
+    model_dt: float = 0.06
+    """Model integration step inside a horizon step [s]; ``dt`` must be a multiple of it."""
+    weights: CostWeights = field(default_factory=CostWeights)
+    """Cost weights of eq:GA_cost1..eq:GA_cost6."""
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        value = self.n_steps
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 2:
+            raise ValueError(f"{owner}.n_steps must be an integer >= 2, got {value!r}")
+        for name in ("dt", "model_dt"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{owner}.{name} must be finite and > 0, got {value!r}")
+        ratio = self.dt / self.model_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"{owner}.dt ({self.dt}) must be a multiple of "
+                             f"{owner}.model_dt ({self.model_dt})")
+        if not isinstance(self.weights, CostWeights):
+            raise ValueError(f"{owner}.weights must be CostWeights, got {self.weights!r}")
+        if abs(self.weights.dt - self.dt) > 1e-12:
+            raise ValueError(f"{owner}.dt ({self.dt}) must equal {owner}.weights.dt "
+                             f"({self.weights.dt})")
+
+    @property
+    def n_sub(self) -> int:
+        """Model steps per horizon step [-]."""
+        return round(self.dt / self.model_dt)
