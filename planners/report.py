@@ -39,12 +39,16 @@ def format_cell(value, fmt: str) -> str:
     return fmt.format(value)
 
 
+def md_row(cells: Sequence[str]) -> str:
+    """One Markdown table row; a ``|`` inside a cell (as in ``max|y|``) is escaped."""
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+
 def markdown_table(rows: Sequence[dict], columns=SUMMARY_COLUMNS) -> str:
     """A GitHub Markdown table of ``rows`` with the given (key, header, format) columns."""
-    lines = ["| " + " | ".join(h for _, h, _ in columns) + " |",
-             "|" + "|".join("---" for _ in columns) + "|"]
+    lines = [md_row([h for _, h, _ in columns]), "|" + "|".join("---" for _ in columns) + "|"]
     for row in rows:
-        lines.append("| " + " | ".join(format_cell(row[k], f) for k, _, f in columns) + " |")
+        lines.append(md_row([format_cell(row[k], f) for k, _, f in columns]))
     return "\n".join(lines)
 
 
@@ -127,13 +131,13 @@ def comparison_table(results: Sequence[EpisodeResult]) -> str:
     for r in results:
         key = (r.spec.scenario, r.spec.v_ref, r.spec.mu)
         rows.setdefault(key, {}).setdefault(r.spec.policy, []).append(r.metrics)
-    lines = ["| scenario | v_ref | mu | paper | " + " | ".join(policies) + " |",
+    lines = [md_row(["scenario", "v_ref", "mu", "paper", *policies]),
              "|---|---|---|---|" + "---|" * len(policies)]
     for (scenario, v_ref, mu), by_policy in rows.items():
         cells = []
         for policy in policies:
             runs = by_policy.get(policy, [])
             cells.append("<br>".join(outcome_text(m) for m in runs) if runs else "-")
-        lines.append(f"| {scenario} | {v_ref:g} | {mu:g} | {paper_outcome(scenario, mu)} | "
-                     + " | ".join(cells) + " |")
+        lines.append(md_row([scenario, f"{v_ref:g}", f"{mu:g}", paper_outcome(scenario, mu),
+                             *cells]))
     return "\n".join(lines)
