@@ -193,7 +193,7 @@ def traffic_frames(result: EpisodeResult, track: Track, n_frames: int = 4,
         picks = []
     extra = np.linspace(0, k_all[-1], n_frames + 2)[1:-1].astype(int)
     picks = sorted(set(picks) | set(extra.tolist()))[:n_frames]
-    fig = _figure(figsize=(12, 3.4 * ((len(picks) + 1) // 2)), dpi=110)
+    fig = _figure(figsize=(12, 3.8 * ((len(picks) + 1) // 2)), dpi=110, layout="constrained")
     axes = fig.subplots((len(picks) + 1) // 2, 2, squeeze=False).ravel()
     for ax, k in zip(axes, picks, strict=False):
         _draw_road(ax, track)

@@ -10,6 +10,7 @@ extra is installed; hand-written discussion comes from docs/discussion.md.
 from __future__ import annotations
 
 import argparse
+import re
 import shlex
 import sys
 from collections.abc import Sequence
@@ -83,7 +84,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     discussion_path = args.docs / "discussion.md"
     discussion = discussion_path.read_text() if discussion_path.exists() else ""
     highway = args.docs / "highway" / "results.md"
-    extra = [highway.read_text().replace("](", "](highway/")] if highway.exists() else []
+    # its links are relative to docs/highway/, its headings one level below this document's
+    extra = ([re.sub(r"^#", "##", highway.read_text().replace("](", "](highway/"), flags=re.M)]
+             if highway.exists() else [])
     write_results_doc(args.docs / "results.md",
                       results_markdown(results, command, figures, discussion, extra))
     block = readme_block(results, "docs/" + f"{base}/top_traffic_ga-mpc_v8_mu0.7_seed0.png",
