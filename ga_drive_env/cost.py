@@ -91,15 +91,16 @@ class CostWeights:
       the swerve); with ``p_obs = 0.4`` and ``w2 = 1.5`` the clearance fell to 0.05 m at
       18 m/s; with ``p_obs = 1`` and ``w4 = 0.05`` the car stalled behind A in ``traffic``.
 
-    Known limit: in ``parked`` at 18 m/s the exits of turns 1, 2 and 3 reach |y| = 1.82 m,
-    1.0 s beyond the 1.75 m bound in all (seed 0; the parked car is passed with 0.10 m). The plans themselves go there (planned max |y|
-    1.80-1.82 m): accelerating out of the curve on the wide line is worth more than the
-    bound's penalty, because the speed error ``w4 (18 - 9)^2 = 8`` per second dominates the
-    cost. Tried, each on parked 4/12/18, lap 8, friction 0.4 and traffic (max |y| at 18 m/s):
-    ``p_y`` 16 (1.82), 30 (1.79), 60 (1.78), 120 (1.77); ``w2`` 1.5 (1.81), 2 (1.77, but it
-    then waits behind the parked car at 4 m/s until the time limit); ``w6`` 3 (1.86), 2
-    (1.87, and friction 0.4 reaches 1.96); ``p_y`` 30 with 30 generations (1.80). None keeps
-    18 m/s within the bound without breaking another scenario, so the weights stay as above.
+    Known limit: in ``parked`` at 18 m/s the exits of turns 1, 2 and 3 reach |y| = 1.82 to
+    1.84 m, 1.0-1.2 s beyond the 1.75 m bound in all (seeds 0-2; the parked car is passed
+    with 0.08-0.10 m). The plans themselves go there (planned max |y| 1.80-1.82 m, seed 0):
+    accelerating out of the curve on the wide line is worth more than the bound's penalty,
+    because the speed error ``w4 (18 - 9)^2 = 8`` per second dominates the cost. Tried, each
+    on parked 4/12/18, lap 8, friction 0.4 and traffic (max |y| at 18 m/s): ``p_y`` 16
+    (1.82), 30 (1.79), 60 (1.78), 120 (1.77); ``w2`` 1.5 (1.81), 2 (1.77, but it then waits
+    behind the parked car at 4 m/s until the time limit); ``w6`` 3 (1.86), 2 (1.87, and
+    friction 0.4 reaches 1.96); ``p_y`` 30 with 30 generations (1.80). None keeps 18 m/s
+    within the bound without breaking another scenario, so the weights stay as above.
     """
 
     w2: float = 1.0

@@ -428,7 +428,7 @@ def population_inputs(genes, n_steps, out):
 
 @njit(cache=True)
 def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, states, inputs,
-         history):
+         history, recorded):
     """One GA-MPC plan: all generations in one call (paper §IV).
 
     Args:
@@ -446,6 +446,9 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, stat
         states: (N + 1, NX) written with the best candidate's predicted states.
         inputs: (N, NU) written with its inputs, clipped to the rate bounds [rad/s, N m/s].
         history: (n_gen,) written with the best L_tot of each generation (non-increasing).
+        recorded: (n_gen, P, N, NU) written with each generation's candidate inputs, or
+            (0, P, N, NU) to record nothing (the benchmark replays them to time the rollouts
+            alone).
 
     Returns:
         ``(best_cost, n_nonfinite)``: L_tot of ``best`` and how many evaluated candidates had a
@@ -462,6 +465,8 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, stat
     n_nonfinite = 0
     for gen in range(g.n_gen):
         population_inputs(genes, n, pop_inputs)
+        if recorded.shape[0] > 0:
+            recorded[gen] = pop_inputs
         first = 0 if gen == 0 else 1  # the elite's cost carries over
         evaluate_population(x0, pop_inputs, first, v_ref, predictions, g.model_dt, g.n_sub, track,
                             vp, tyre, cp, costs)

@@ -132,6 +132,7 @@ class GaMpcPolicy:
         self._lo = np.array([self._cp.ddelta_min, self._cp.dtau_min])
         self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
         self._t = np.arange(self.config.n_steps + 1) * self.config.dt
+        self._no_record = np.empty((0, self.config.n_pop, self.config.n_steps, NU))
         self.reset()
 
     def reset(self, *, seed: int | None = None) -> None:
@@ -164,7 +165,7 @@ class GaMpcPolicy:
         history = np.empty(cfg.n_gen)
         cost, n_nonfinite = ga_plan(state, v_ref, obstacles, previous, self._gp, self._table,
                                     self._vp, self._tyre, self._cp, self._rng, best, states,
-                                    inputs, history)
+                                    inputs, history, self._no_record)
         self._n_plans += 1
         stats = {"generations": float(cfg.n_gen), "best_cost": float(cost),
                  "best_fitness": 1.0 / cost if math.isfinite(cost) and cost > 0 else 0.0,

@@ -4,7 +4,7 @@
 0.12 s, 40 model steps each) or MPPI (500 samples), and splits the time between the rollouts
 (:func:`planners.ga_kernels.evaluate_population`, model and cost) and the rest (population
 bookkeeping, random draws, obstacle prediction, the returned plan's states). The GA's split
-times its 10 evaluations alone, on the same state and a representative population.
+replays the 10 generations of one of its own plans through the evaluation alone.
 """
 
 from __future__ import annotations
@@ -16,12 +16,13 @@ import numba
 import numpy as np
 
 from ga_drive_env.cost import CostWeights
+from ga_drive_env.kernels.cost import predict_obstacles
 from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.obstacles import NO
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, NU, NX
 from ga_drive_env.track import Track
 from ga_drive_env.vehicle import VehicleParams
-from planners.ga_kernels import NG, evaluate_population, initial_population, plan, population_inputs
+from planners.ga_kernels import NG, evaluate_population, plan
 from planners.ga_mpc import GAConfig
 from planners.mppi import MPPIConfig, mppi_plan
 
@@ -130,26 +131,27 @@ def _time_ga(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
     states = np.empty((cfg.n_steps + 1, NX))
     inputs = np.empty((cfg.n_steps, NU))
     history = np.empty(cfg.n_gen)
+    no_record = np.empty((0, cfg.n_pop, cfg.n_steps, NU))
 
-    def one_plan():
+    def one_plan(recorded=no_record):
         plan(x0, x0[IX_VX], obstacles, previous, g, table, vp, tyre, cp, rng, best, states,
-             inputs, history)
+             inputs, history, recorded)
         previous[:] = best
 
-    genes = np.empty((cfg.n_pop, NG))
-    initial_population(previous, g, np.random.default_rng(seed), genes)
-    pop_inputs = np.empty((cfg.n_pop, cfg.n_steps, NU))
-    population_inputs(genes, cfg.n_steps, pop_inputs)
-    predictions = np.empty((cfg.n_steps + 1, 0, NO))
+    one_plan()  # compile and warm up
+    # the generations of one real plan, replayed to time their evaluations alone
+    generations = np.empty((cfg.n_gen, cfg.n_pop, cfg.n_steps, NU))
+    one_plan(generations)
+    predictions = np.empty((cfg.n_steps + 1, obstacles.shape[0], NO))
+    predict_obstacles(obstacles, cfg.n_steps, cfg.dt, table.length, predictions)
     costs = np.empty(cfg.n_pop)
 
     def evaluations():
         for gen in range(cfg.n_gen):
-            evaluate_population(x0, pop_inputs, 0 if gen == 0 else 1, x0[IX_VX], predictions,
-                                g.model_dt, g.n_sub, table, vp, tyre, cp, costs)
+            evaluate_population(x0, generations[gen], 0 if gen == 0 else 1, x0[IX_VX],
+                                predictions, g.model_dt, g.n_sub, table, vp, tyre, cp, costs)
 
-    one_plan()
-    evaluations()  # compile and warm up
+    evaluations()
     total = _best_of(one_plan, n_plans, repeats)
     rollout_s = _best_of(evaluations, n_plans, repeats)
     return total, min(rollout_s, total), cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1)

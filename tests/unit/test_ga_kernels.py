@@ -50,7 +50,8 @@ def run_plan(x0, seed, obstacles=None, previous=None, g=G, track=None):
     inputs = np.empty((g.n_steps, 2))
     history = np.empty(g.n_gen)
     cost, n_bad = plan(x0, 8.0, obstacles, previous, g, track, VP, TYRE, CP,
-                       np.random.default_rng(seed), best, states, inputs, history)
+                       np.random.default_rng(seed), best, states, inputs, history,
+                       np.empty((0, g.n_pop, g.n_steps, 2)))
     return cost, n_bad, best, states, inputs, history
 
 
@@ -275,3 +276,18 @@ def test_plan_stays_finite_for_a_non_finite_state():
     assert cost == math.inf
     assert n_bad == G.n_pop + (G.n_gen - 1) * (G.n_pop - 1)
     assert np.all(np.isfinite(best)) and np.all(np.isfinite(inputs))
+
+
+def test_recorded_generations_replay_to_the_plan_history():
+    x0 = np.array([5.0, 0.4, 0.05, 8.0, 0.0, 0.0, 0.0, 50.0])
+    track = straight()
+    recorded = np.empty((G.n_gen, G.n_pop, G.n_steps, 2))
+    history = np.empty(G.n_gen)
+    plan(x0, 8.0, np.zeros((0, NO)), np.zeros(NG), G, track, VP, TYRE, CP,
+         np.random.default_rng(5), np.empty(NG), np.empty((G.n_steps + 1, 8)),
+         np.empty((G.n_steps, 2)), history, recorded)
+    costs = np.empty(G.n_pop)
+    for gen in range(G.n_gen):
+        evaluate_population(x0, recorded[gen], 0, 8.0, np.empty((21, 0, NO)), 0.06, 2, track,
+                            VP, TYRE, CP, costs)
+        assert costs.min() == history[gen]
