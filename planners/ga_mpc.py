@@ -32,7 +32,7 @@ from planners.base import Plan
 from planners.context import PolicyContext, parse_info
 from planners.ga_kernels import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
 from planners.ga_kernels import plan as ga_plan
-from planners.horizon import HorizonConfig
+from planners.horizon import HorizonConfig, check_count
 
 
 @dataclass(frozen=True)
@@ -68,12 +68,8 @@ class GAConfig(HorizonConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("n_pop", "n_gen"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"GAConfig.{name} must be an integer >= 1, got {value!r}")
-        if self.n_pop < N_KEPT + 2:
-            raise ValueError(f"GAConfig.n_pop must be >= {N_KEPT + 2}, got {self.n_pop}")
+        check_count("GAConfig", "n_pop", self.n_pop, N_KEPT + 2)
+        check_count("GAConfig", "n_gen", self.n_gen, 1)
         for name, lo, hi in (("var", 0.0, 1.0), ("mut_threshold", 0.0, 1.0),
                              ("mut_range", 0.0, 1.0), ("additive_mutation", 0.0, 1.0)):
             value = getattr(self, name)

@@ -10,6 +10,18 @@ import numpy as np
 from ga_drive_env.cost import CostWeights
 
 
+def check_count(owner: str, name: str, value, minimum: int) -> None:
+    """Raise ValueError naming ``owner.name`` unless ``value`` is an integer >= ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
+
+
+def check_positive(owner: str, name: str, value) -> None:
+    """Raise ValueError naming ``owner.name`` unless ``value`` is finite and > 0."""
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} must be finite and > 0, got {value!r}")
+
+
 @dataclass(frozen=True)
 class HorizonConfig:
     """N steps of ``dt``, the model integrated at ``model_dt``, scored with ``weights``.
@@ -28,13 +40,9 @@ class HorizonConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        value = self.n_steps
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 2:
-            raise ValueError(f"{owner}.n_steps must be an integer >= 2, got {value!r}")
-        for name in ("dt", "model_dt"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{owner}.{name} must be finite and > 0, got {value!r}")
+        check_count(owner, "n_steps", self.n_steps, 2)
+        check_positive(owner, "dt", self.dt)
+        check_positive(owner, "model_dt", self.model_dt)
         ratio = self.dt / self.model_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(f"{owner}.dt ({self.dt}) must be a multiple of "

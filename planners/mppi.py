@@ -41,7 +41,7 @@ from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
 from planners.base import Plan
 from planners.context import PolicyContext, parse_info
 from planners.ga_kernels import evaluate_population
-from planners.horizon import HorizonConfig
+from planners.horizon import HorizonConfig, check_count, check_positive
 
 
 class MppiKernelParams(NamedTuple):
@@ -75,15 +75,9 @@ class MPPIConfig(HorizonConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("n_samples", "n_iter"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"MPPIConfig.{name} must be an integer >= 1, got {value!r}")
-        if self.n_samples < 2:
-            raise ValueError(f"MPPIConfig.n_samples must be >= 2, got {self.n_samples}")
-        if not (math.isfinite(self.temperature) and self.temperature > 0):
-            raise ValueError(f"MPPIConfig.temperature must be finite and > 0, "
-                             f"got {self.temperature!r}")
+        check_count("MPPIConfig", "n_samples", self.n_samples, 2)
+        check_count("MPPIConfig", "n_iter", self.n_iter, 1)
+        check_positive("MPPIConfig", "temperature", self.temperature)
         if len(self.sigma) != 2 or not all(math.isfinite(v) and v > 0 for v in self.sigma):
             raise ValueError(f"MPPIConfig.sigma must be two finite values > 0, got {self.sigma!r}")
 
