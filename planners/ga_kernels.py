@@ -412,11 +412,12 @@ def evaluate_population(x0, inputs, first, v_ref, predictions, model_dt, n_sub, 
     """
     n_eval = inputs.shape[0] - first
     n_chunks = max(-(-n_eval // LOCKSTEP_CHUNK), 1)
+    # chunk c takes candidates first + c, first + c + n_chunks, ...: the slow ones (the GA's
+    # random candidates, which often brake to rest) are the last rows, so contiguous chunks
+    # would load one thread more (gen 0 on 2 threads: 0.40 ms interleaved, 0.50 contiguous)
     for c in prange(n_chunks):
-        lo = first + c * n_eval // n_chunks
-        hi = first + (c + 1) * n_eval // n_chunks
-        population_cost(x0, inputs[lo:hi], v_ref, predictions, model_dt, n_sub, track, vp, tyre,
-                        cp, costs[lo:hi])
+        population_cost(x0, inputs[first + c::n_chunks], v_ref, predictions, model_dt, n_sub,
+                        track, vp, tyre, cp, costs[first + c::n_chunks])
 
 
 @njit(cache=True)

@@ -17,8 +17,11 @@ bounded by ``tests/unit/test_model_prediction.py``:
   part of this model, instead of the plant's bound by their sum (about twice as large):
   RK4 is stable for |lambda| h <= 2.616 in every direction of the left half-plane, we keep
   2.5. A 0.06 s step needs 1 sub-step from 4 m/s up (the plant's rule: from 8 m/s), 8 at rest.
-  Each candidate takes its own number of sub-steps; in the lockstep a candidate that needs
-  fewer idles with ``h = 0``, so its trajectory is what it would be alone.
+  Each candidate takes its own number of sub-steps: all take the first together, the few
+  that need more take the others in a smaller work array of their own (the initial GA
+  population has many candidates braking to rest; gen 0 of a plan took 0.96 ms instead of
+  0.24 ms when the whole population idled through their sub-steps, now 0.72 ms). A
+  candidate's trajectory is bit-identical to what it would be alone.
 
 Tried and rejected, measured on the cases of the prediction test: ROS2, the two-stage
 L-stable Rosenbrock method of order 2 with the same Jacobian, needs no sub-steps at all, but
@@ -265,12 +268,48 @@ def _rk4_pass(work, track, p, table):
         work[R_X + IX_TAU, j] = min(max(work[R_X + IX_TAU, j], p.tau_min), p.tau_max)
 
 
+@njit(cache=True, inline="always")
+def _copy_candidate(src, j, dst, c):
+    """Column ``j`` of work array ``src`` to column ``c`` of ``dst``: state, h, sub-steps, u."""
+    for i in range(NX):
+        dst[R_X + i, c] = src[R_X + i, j]
+    for r in (R_H, R_NSUB, R_U1, R_U2):
+        dst[r, c] = src[r, j]
+
+
+@njit(cache=True)
+def _further_substeps(work, track, p, table):
+    """Sub-steps 2, 3, ... of the candidates that need them (more than one this model step).
+
+    They are gathered into a work array of their own, which is compacted after each pass as
+    candidates finish, so the passes cost what the slow candidates need, not the whole
+    population (at rest a step takes 8 sub-steps, from 4 m/s one).
+    """
+    column = np.flatnonzero(work[R_NSUB] > 1.0)  # candidate of each column of ``few``
+    done = 1.0  # sub-steps taken by every candidate in ``few``
+    few = np.zeros((N_ROWS, column.shape[0]))
+    for c in range(column.shape[0]):
+        _copy_candidate(work, column[c], few, c)
+    while few.shape[1] > 0:
+        _rk4_pass(few, track, p, table)
+        done += 1.0
+        more = few[R_NSUB] > done
+        for c in np.flatnonzero(~more):
+            _copy_candidate(few, c, work, column[c])
+        column = column[more]
+        rest = np.zeros((N_ROWS, column.shape[0]))
+        for c, kept in enumerate(np.flatnonzero(more)):
+            _copy_candidate(few, kept, rest, c)
+        few = rest
+
+
 @njit(cache=True, error_model="numpy")  # no ZeroDivisionError check, which stops vectorising
 def advance(work, dt, n_steps, track, p, table):
-    """Advance every active candidate by ``n_steps`` model steps of ``dt`` [s].
+    """Advance every candidate by ``n_steps`` model steps of ``dt`` [s].
 
     The inputs held are the rows R_U1, R_U2; each model step is split into
-    :func:`n_substeps` RK4 steps for each candidate's own speed at its start.
+    :func:`n_substeps` RK4 steps for each candidate's own speed at its start. A stopped
+    candidate (0 sub-steps, :func:`stop_candidate`) stays where it is.
 
     Args:
         work: (N_ROWS, P) population work array (:func:`population_work`).
@@ -282,17 +321,17 @@ def advance(work, dt, n_steps, track, p, table):
     """
     n = work.shape[1]
     for _ in range(n_steps):
-        for j in range(n):  # vectorised; a stopped candidate (0 sub-steps) stays stopped
+        for j in range(n):  # vectorised
             active = work[R_NSUB, j] > 0.0
-            work[R_NSUB, j] = n_substeps(work[R_X + IX_VX, j], dt, p) if active else 0.0
+            m = n_substeps(work[R_X + IX_VX, j], dt, p) if active else 0.0
+            work[R_NSUB, j] = m
+            work[R_H, j] = dt / m if active else 0.0
         most = 0.0
-        for j in range(n):
+        for j in range(n):  # apart, as a max reduction does not vectorise
             most = max(most, work[R_NSUB, j])
-        for sub in range(int(most)):
-            for j in range(n):
-                m = work[R_NSUB, j]
-                work[R_H, j] = dt / m if sub < m else 0.0
-            _rk4_pass(work, track, p, table)
+        _rk4_pass(work, track, p, table)
+        if most > 1.0:
+            _further_substeps(work, track, p, table)
 
 
 @njit(cache=True)

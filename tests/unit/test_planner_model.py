@@ -102,10 +102,15 @@ def test_substeps_keep_rk4_stable_and_are_one_at_speed():
 
 
 def test_lockstep_trajectories_do_not_depend_on_the_other_candidates():
-    """A fast candidate idles (h = 0) while a slow one takes its extra sub-steps."""
+    """Fast candidates idle (h = 0) or leave the pass while slow ones take extra sub-steps.
+
+    40 candidates from rest to 12 m/s: enough for the vectorised loops, and a mix of 1 to 8
+    sub-steps per model step, so the compacted further sub-steps are exercised too.
+    """
     track = straight()
     rng = np.random.default_rng(3)
-    starts = [np.array([0.0, 0.2, 0.0, v, 0.0, 0.0, 0.05, 50.0]) for v in (0.3, 6.0, 12.0)]
+    speeds = np.concatenate([[0.0, 0.3], rng.uniform(0.0, 12.0, 38)])
+    starts = [np.array([0.0, 0.2, 0.0, v, 0.0, 0.0, 0.05, 50.0]) for v in speeds]
     inputs = [np.column_stack([rng.uniform(-0.3, 0.3, 20), rng.uniform(-2000, 2000, 20)])
               for _ in starts]
     alone = []
@@ -113,13 +118,15 @@ def test_lockstep_trajectories_do_not_depend_on_the_other_candidates():
         states = np.empty((21, NX))
         rollout(x0, u, 0.06, 2, track, VP, TYRE, states)
         alone.append(states[-1])
-    # the three as one population: columns with different states and sub-step counts
-    work = population_work(starts[0], 3)
+    assert n_substeps(0.0, 0.06, VP) == 8.0 and n_substeps(12.0, 0.06, VP) == 1.0
+    # all as one population: columns with different states and sub-step counts
+    n = len(starts)
+    work = population_work(starts[0], n)
     for j, x0 in enumerate(starts):
         work[R_X:R_X + NX, j] = x0
     for k in range(20):
-        for j in range(3):
+        for j in range(n):
             work[R_U1, j], work[R_U2, j] = inputs[j][k]
         advance(work, 0.06, 2, track, VP, TYRE)
-    for j in range(3):
+    for j in range(n):
         np.testing.assert_array_equal(work[R_X:R_X + NX, j], alone[j])
