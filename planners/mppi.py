@@ -68,8 +68,13 @@ class MPPIConfig(HorizonConfig):
     """Sampled trajectories per iteration [-]."""
     n_iter: int = 1
     """Iterations per plan [-]; the rollout budget is ``n_samples * n_iter``."""
-    temperature: float = 0.5
-    """lambda of the exponential weights [-] (same unit as L_tot)."""
+    temperature: float = 0.05
+    """lambda of the exponential weights [-] (same unit as L_tot).
+
+    Chosen against the default weights (seed 0, lap 8 m/s / parked 8 m/s / lap 4 m/s):
+    0.05 completes all three (70.5 s, 67.2 s, 198.5 s); 0.1 and 0.15 average the samples
+    more, drive slower (82-105 s at 8 m/s) and stall on the 4 m/s lap.
+    """
     sigma: tuple[float, float] = (0.3, 1500.0)
     """Noise standard deviation on the input rates [rad/s, N m/s]."""
 
