@@ -109,6 +109,7 @@ from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_
 from ga_drive_env.state import IX_DELTA, IX_OMEGA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y, NX
 from ga_drive_env.track import Track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
+from planners.horizon import check_count, check_positive
 
 ENV_PREFIX = "highway:"
 """``--env`` values naming a highway-env id start with this."""
@@ -149,14 +150,11 @@ class BridgeConfig:
 
     def __post_init__(self) -> None:
         for name in ("policy_frequency", "simulation_frequency"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"BridgeConfig.{name} must be an integer >= 1, got {value!r}")
+            check_count("BridgeConfig", name, getattr(self, name), 1)
         if self.simulation_frequency % self.policy_frequency:
             raise ValueError(f"BridgeConfig.simulation_frequency ({self.simulation_frequency}) "
                              f"must be a multiple of policy_frequency ({self.policy_frequency})")
-        if not (math.isfinite(self.v_ref) and self.v_ref > 0):
-            raise ValueError(f"BridgeConfig.v_ref must be finite and > 0, got {self.v_ref!r}")
+        check_positive("BridgeConfig", "v_ref", self.v_ref)
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise ValueError(f"BridgeConfig.duration must be None or > 0 s, got {self.duration!r}")
         for name, allowed in (("mapping", MAPPINGS), ("ellipse", ELLIPSE_FITS)):

@@ -13,6 +13,8 @@ from planners.context import PolicyContext
 from planners.evaluation import EpisodeSpec, run_episode
 from planners.ga_mpc import GaMpcPolicy
 
+pytestmark = pytest.mark.slow
+
 BOUND = 1.75
 """The planner's lateral bound on the CoG, |b_yl| = b_yh [m]."""
 

@@ -256,6 +256,10 @@ def test_direct_mapping_and_config_checks(track):
         BridgeConfig(simulation_frequency=15)
     with pytest.raises(ValueError, match="mapping"):
         BridgeConfig(mapping="magic")
+    with pytest.raises(ValueError, match=r"BridgeConfig.policy_frequency must be an integer >= 1"):
+        BridgeConfig(policy_frequency=2.5)
+    with pytest.raises(ValueError, match=r"BridgeConfig.v_ref must be finite and > 0"):
+        BridgeConfig(v_ref=float("nan"))
 
 
 def test_pure_pursuit_drives_the_racetrack(bridge, track):
