@@ -47,12 +47,15 @@ class EnvConfig:
     """Obstacles farther than this along the road are not observed [m]."""
     progress_weight: float = 1.0
     """Reward per metre of progress along the centreline [1/m]."""
-    cost_scale: float = 2.0
+    cost_scale: float = 20.0 / 3.0
     """Reward per unit of the paper's stage cost times dt [-].
 
-    Progress pays 1 per metre, so with the speed weight w4 = 1 the reward-optimal cruise is
-    v_ref + 1 / (cost_scale * w4) = v_ref + 0.5 m/s: the progress term keeps an agent from
-    learning to stop, the cost term from racing."""
+    Progress pays 1 per metre and the stage cost holds (w4 / 2) (V_x - v_ref)^2, so the
+    reward-optimal cruise is v_ref + 1 / (cost_scale * w4) = v_ref + 5 m/s with w4 = 0.03:
+    the progress term keeps an agent from learning to stop, the cost term from racing.
+    20 / 3 keeps the tracking part of the reward the shipped PPO policy was trained with
+    (2 times the weights before they were scaled by 0.3); its soft-constraint part is now
+    3.3 times larger (``planners/data/ppo_urban_lap/README.md``)."""
     terminal_penalty: float = 50.0
     """Reward subtracted on collision, leaving the road or losing control [-]."""
 
