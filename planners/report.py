@@ -73,6 +73,16 @@ def write_metrics(results: Sequence[EpisodeResult], out_dir: Path) -> list[Path]
     return [json_path, csv_path]
 
 
+def read_metrics(path: Path) -> list[dict]:
+    """The metric rows of a metrics.json (:func:`write_metrics`), infinities restored."""
+    def value(v):
+        if v is None:
+            return math.nan
+        return float(v) if v in ("inf", "-inf") else v
+
+    return [{k: value(v) for k, v in row.items()} for row in json.loads(path.read_text())]
+
+
 def write_summary(results: Sequence[EpisodeResult], out_dir: Path, title: str) -> Path:
     """summary.md: the summary table of every episode."""
     path = out_dir / "summary.md"
@@ -124,13 +134,17 @@ def outcome_text(m: dict) -> str:
     return ", ".join(parts)
 
 
-def comparison_table(results: Sequence[EpisodeResult]) -> str:
-    """Markdown: one row per (scenario, v_ref, mu), the paper's outcome and each policy's."""
-    policies = list(dict.fromkeys(r.spec.policy for r in results))
+def comparison_table(metrics: Sequence[dict]) -> str:
+    """Markdown: one row per (scenario, v_ref, mu), the paper's outcome and each policy's.
+
+    Args:
+        metrics: the episodes' metric rows (:attr:`EpisodeResult.metrics`).
+    """
+    policies = list(dict.fromkeys(m["policy"] for m in metrics))
     rows: dict[tuple, dict[str, list[dict]]] = {}
-    for r in results:
-        key = (r.spec.scenario, r.spec.v_ref, r.spec.mu)
-        rows.setdefault(key, {}).setdefault(r.spec.policy, []).append(r.metrics)
+    for m in metrics:
+        key = (m["scenario"], m["v_ref"], m["mu"])
+        rows.setdefault(key, {}).setdefault(m["policy"], []).append(m)
     lines = [md_row(["scenario", "v_ref", "mu", "paper", *policies]),
              "|---|---|---|---|" + "---|" * len(policies)]
     for (scenario, v_ref, mu), by_policy in rows.items():

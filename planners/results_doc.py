@@ -8,7 +8,6 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from planners.evaluation import EpisodeResult
 from planners.report import comparison_table, markdown_table
 
 README_START = "<!-- results:start -->"
@@ -23,29 +22,31 @@ def machine_line() -> str:
             f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
 
 
-def results_markdown(results: Sequence[EpisodeResult], command: str, figures: dict[str, str],
-                     discussion: str, extra_sections: Sequence[str] = ()) -> str:
+def results_markdown(metrics: Sequence[dict], command: str, machine: str,
+                     figures: dict[str, str], discussion: str,
+                     extra_sections: Sequence[str] = ()) -> str:
     """docs/results.md: the command, the comparison with the paper, every episode, figures.
 
     Args:
-        results: every episode of the run.
-        command: the exact command that produced the document.
+        metrics: the metric rows of every episode of the run.
+        command: the exact command that produced the run.
+        machine: where and when it ran (:func:`machine_line`).
         figures: caption -> path relative to the document.
         discussion: hand-written Markdown on what the numbers mean (included verbatim).
         extra_sections: further Markdown sections (e.g. the highway-env results).
     """
     parts = [
         "# Results",
-        f"Produced by `{command}` on {machine_line()}. Every number and figure below comes "
+        f"Produced by `{command}` on {machine}. Every number and figure below comes "
         "from that run; re-run it to reproduce them (episodes are seeded).",
         "## The paper's experiments, policy by policy",
         "Each cell: how the episode ended, the largest |y| [m], time spent beyond the "
         "planner's 1.75 m bound and the smallest accurate clearance to an obstacle [m].",
-        comparison_table(results),
+        comparison_table(metrics),
         "## Every episode",
         "Columns are documented in the README; `cost` is the closed-loop paper cost "
         "(sum of stage costs times dt, GA-MPC's weights for every policy).",
-        markdown_table([r.metrics for r in results]),
+        markdown_table(metrics),
         "## Figures",
         *(f"### {caption}\n\n![{caption}]({path})" for caption, path in figures.items()),
         "## Discussion",
@@ -55,14 +56,14 @@ def results_markdown(results: Sequence[EpisodeResult], command: str, figures: di
     return "\n\n".join(parts) + "\n"
 
 
-def readme_block(results: Sequence[EpisodeResult], figure: str, command: str) -> str:
-    """The README's results block: one traffic figure and the comparison table."""
+def readme_block(metrics: Sequence[dict], figure: str, command: str) -> str:
+    """The README's results block: one traffic figure and the comparison table of ``metrics``."""
     return "\n\n".join([
         README_START,
         f"![GA-MPC in the traffic scenario]({figure})",
         f"Results of `{command}` (details, figures and discussion in "
         "[docs/results.md](docs/results.md)):",
-        comparison_table(results),
+        comparison_table(metrics),
         README_END,
     ])
 

@@ -1,15 +1,20 @@
 """Produce docs/results.md, its figures and the README's results block.
 
     python -m scripts.make_results --workers 2
+    python -m scripts.make_results --rebuild    # the documents again, from docs/results/
 
 Runs the paper's four experiments (lap, friction, parked, traffic at the paper's speeds and
 frictions) for ga-mpc, mppi and pure-pursuit, and for the shipped PPO policy when the rl
-extra is installed; hand-written discussion comes from docs/discussion.md.
+extra is installed; hand-written discussion comes from docs/discussion.md, the highway-env
+section from docs/highway/results.md. ``--rebuild`` runs nothing: it writes results.md and
+the README block again from the last run's metrics.json and run.json (after editing the
+discussion), with that run's command and machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import shlex
 import sys
@@ -20,8 +25,9 @@ from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.track import Track
 from planners.evaluation import EvalConfig, evaluate
 from planners.plots import write_figures
-from planners.report import write_metrics, write_summary
+from planners.report import read_metrics, write_metrics, write_summary
 from planners.results_doc import (
+    machine_line,
     readme_block,
     replace_readme_block,
     results_markdown,
@@ -53,22 +59,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--policy", nargs="+", help="default: every available policy")
     p.add_argument("--docs", type=Path, default=Path("docs"))
     p.add_argument("--readme", type=Path, default=Path("README.md"))
+    p.add_argument("--rebuild", action="store_true",
+                   help="only rewrite results.md and the README block from docs/results/")
     args = p.parse_args(argv)
-    command = "python -m scripts.make_results " + shlex.join(
-        sys.argv[1:] if argv is None else list(argv))
-    policies = tuple(args.policy) if args.policy else available_policies()
-    config = EvalConfig(policies=policies, scenarios=SCENARIO_NAMES, v_refs=None,
-                        seeds=tuple(args.seeds), workers=args.workers)
-    results = evaluate(config)
     data_dir = args.docs / "results"
-    write_metrics(results, data_dir)
-    write_summary(results, data_dir, "ga-drive results")
-    track = Track.urban_lap()
-    figures: dict[str, str] = {}
-    for policy in policies:
-        own = [r for r in results if r.spec.policy == policy]
-        folder = args.docs / "figures" / policy.replace(":", "-")
-        write_figures(own, track, folder, top_views=policy == "ga-mpc")
+    run_path = data_dir / "run.json"
+    if args.rebuild:
+        if not run_path.exists():
+            p.error(f"--rebuild needs a previous run's {run_path}")
+        run = json.loads(run_path.read_text())
+        metrics = read_metrics(data_dir / "metrics.json")
+    else:
+        run = {"command": "python -m scripts.make_results " + shlex.join(
+                   sys.argv[1:] if argv is None else list(argv)),
+               "machine": machine_line()}
+        metrics = run_and_plot(args)
+        run_path.write_text(json.dumps(run, indent=2))
+    policies = list(dict.fromkeys(m["policy"] for m in metrics))
     base = "figures/ga-mpc"
     figures = {
         "GA-MPC, full lap at 8 m/s (paper fig:res_7)": f"{base}/top_lap_ga-mpc_v8_mu0.7_seed0.png",
@@ -88,12 +95,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = ([re.sub(r"^#", "##", highway.read_text().replace("](", "](highway/"), flags=re.M)]
              if highway.exists() else [])
     write_results_doc(args.docs / "results.md",
-                      results_markdown(results, command, figures, discussion, extra))
-    block = readme_block(results, "docs/" + f"{base}/top_traffic_ga-mpc_v8_mu0.7_seed0.png",
-                         command)
+                      results_markdown(metrics, run["command"], run["machine"], figures,
+                                       discussion, extra))
+    block = readme_block(metrics, "docs/" + f"{base}/top_traffic_ga-mpc_v8_mu0.7_seed0.png",
+                         run["command"])
     args.readme.write_text(replace_readme_block(args.readme.read_text(), block))
     print(f"wrote {args.docs / 'results.md'} and the README's results block")
     return 0
+
+
+def run_and_plot(args: argparse.Namespace) -> list[dict]:
+    """Run the experiments, write metrics, summary and figures; the episodes' metric rows."""
+    policies = tuple(args.policy) if args.policy else available_policies()
+    config = EvalConfig(policies=policies, scenarios=SCENARIO_NAMES, v_refs=None,
+                        seeds=tuple(args.seeds), workers=args.workers)
+    results = evaluate(config)
+    data_dir = args.docs / "results"
+    write_metrics(results, data_dir)
+    write_summary(results, data_dir, "ga-drive results")
+    track = Track.urban_lap()
+    for policy in policies:
+        own = [r for r in results if r.spec.policy == policy]
+        folder = args.docs / "figures" / policy.replace(":", "-")
+        write_figures(own, track, folder, top_views=policy == "ga-mpc")
+    return [r.metrics for r in results]
 
 
 if __name__ == "__main__":

@@ -60,3 +60,31 @@ def test_two_workers_give_the_same_metrics_as_one(tmp_path):
     for a, b in zip(runs[1], runs[2], strict=True):
         assert {k: v for k, v in a.items() if k not in timing} == \
             {k: v for k, v in b.items() if k not in timing}
+
+
+def test_make_results_rebuild_writes_the_documents_from_a_previous_run(tmp_path, capsys):
+    from scripts import make_results
+
+    assert evaluate_policy.main(["--policy", "pure-pursuit", "--scenario", "lap", "--v-ref", "8",
+                                 "--time-limit", "2", "--out", str(tmp_path), "--run-name", "r",
+                                 "--no-figures", "--quiet"]) == 0
+    docs = tmp_path / "docs"
+    (docs / "results").mkdir(parents=True)
+    (docs / "results" / "metrics.json").write_text((tmp_path / "r" / "metrics.json").read_text())
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- results:start -->\nold\n<!-- results:end -->\nrest\n")
+    with pytest.raises(SystemExit) as exc:  # no run.json yet
+        make_results.main(["--rebuild", "--docs", str(docs), "--readme", str(readme)])
+    assert exc.value.code != 0 and "run.json" in capsys.readouterr().err
+    run = {"command": "python -m scripts.make_results --seeds 7", "machine": "a test machine"}
+    (docs / "results" / "run.json").write_text(json.dumps(run))
+    (docs / "discussion.md").write_text("What the run shows.")
+    assert make_results.main(["--rebuild", "--docs", str(docs), "--readme", str(readme)]) == 0
+    text = (docs / "results.md").read_text()
+    assert "Produced by `python -m scripts.make_results --seeds 7` on a test machine." in text
+    assert "What the run shows." in text
+    assert "| lap | 8 | 0.7 | completes, \\|y\\| < 1.75 m | time limit, max abs y" in text
+    assert "| pure-pursuit | lap | 8 | 0.7 | 0 | no | time_limit |" in text
+    new_readme = readme.read_text()
+    assert new_readme.startswith("intro\n") and new_readme.endswith("rest\n")
+    assert "old" not in new_readme and "--seeds 7" in new_readme
