@@ -18,10 +18,10 @@ bounded by ``tests/unit/test_model_prediction.py``:
   RK4 is stable for |lambda| h <= 2.616 in every direction of the left half-plane, we keep
   2.5. A 0.06 s step needs 1 sub-step from 4 m/s up (the plant's rule: from 8 m/s), 8 at rest.
   Each candidate takes its own number of sub-steps: all take the first together, the few
-  that need more take the others in a smaller work array of their own (the initial GA
-  population has many candidates braking to rest; gen 0 of a plan took 0.96 ms instead of
-  0.24 ms when the whole population idled through their sub-steps, now 0.72 ms). A
-  candidate's trajectory is bit-identical to what it would be alone.
+  that need more take the others in a smaller work array of their own. The initial GA
+  population has many candidates braking to rest: on one thread its evaluation took 0.96 ms
+  while the whole population idled through their sub-steps, 0.72 ms now (a later
+  generation: 0.24 ms). A candidate's trajectory is bit-identical to what it would be alone.
 
 Tried and rejected, measured on the cases of the prediction test: ROS2, the two-stage
 L-stable Rosenbrock method of order 2 with the same Jacobian, needs no sub-steps at all, but
