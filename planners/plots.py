@@ -33,6 +33,21 @@ def _label(r: EpisodeResult) -> str:
     return f"{r.spec.policy} v={r.spec.v_ref:g} mu={r.spec.mu:g}"
 
 
+def _line_styles(results: Sequence[EpisodeResult], label_of=_label) -> list[tuple[str, str | None]]:
+    """(colour, legend label or None) per episode: one colour per label, in the legend once.
+
+    The seeds of one configuration share a label, so they share a colour and one legend entry.
+    """
+    colours: dict[str, str] = {}
+    styles = []
+    for r in results:
+        label = label_of(r)
+        first = label not in colours
+        colours.setdefault(label, f"C{len(colours) % 10}")
+        styles.append((colours[label], label if first else None))
+    return styles
+
+
 def _draw_road(ax, track: Track) -> None:
     left, right = track.edges()
     ax.plot(left[:, 0], left[:, 1], color="#1f77b4", lw=0.8)
@@ -114,10 +129,10 @@ def signals_vs_s(results: Sequence[EpisodeResult], track: Track,
     lo, hi = s_range or (-np.inf, np.inf)
     for ax, (ix, name, scale) in zip(axes, SIGNALS, strict=True):
         _shade_turns(ax, track, lo, hi)
-        for r in results:
+        for r, (colour, label) in zip(results, _line_styles(results), strict=True):
             s = r.states[:, IX_S]
             keep = (s >= lo) & (s <= hi)
-            ax.plot(s[keep], r.states[keep, ix] * scale, lw=1.0, label=_label(r))
+            ax.plot(s[keep], r.states[keep, ix] * scale, lw=1.0, color=colour, label=label)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     for bound in (track.bound_low, track.bound_high):
@@ -131,6 +146,11 @@ def signals_vs_s(results: Sequence[EpisodeResult], track: Track,
 def friction_turns(results: Sequence[EpisodeResult], track: Track):
     """The friction sweep at turns 1 and 2 (fig:res_10t): y, V_x, delta, tau per mu."""
     turns = track.turns()[:2]
+    ends: dict[float, set[str]] = {}
+    for r in results:
+        ends.setdefault(r.spec.mu, set()).add(r.termination)
+    styles = _line_styles(
+        results, lambda r: f"mu={r.spec.mu:g} ({', '.join(sorted(ends[r.spec.mu]))})")
     fig = _figure(figsize=(12, 8), dpi=110)
     axes = fig.subplots(len(SIGNALS), len(turns), sharex="col", squeeze=False)
     for col, turn in enumerate(turns):
@@ -138,11 +158,10 @@ def friction_turns(results: Sequence[EpisodeResult], track: Track):
         for row, (ix, name, scale) in enumerate(SIGNALS):
             ax = axes[row, col]
             _shade_turns(ax, track, lo, hi)
-            for r in results:
+            for r, (colour, label) in zip(results, styles, strict=True):
                 s = r.states[:, IX_S]
                 keep = (s >= lo) & (s <= hi)
-                ax.plot(s[keep], r.states[keep, ix] * scale, lw=1.0,
-                        label=f"mu={r.spec.mu:g} ({r.termination})")
+                ax.plot(s[keep], r.states[keep, ix] * scale, lw=1.0, color=colour, label=label)
             ax.set_ylabel(name)
             ax.grid(alpha=0.3)
         axes[0, col].set_title(f"turn {turn.number} (R {turn.min_radius:.1f} m)")
@@ -167,11 +186,11 @@ def parked_comparison(results: Sequence[EpisodeResult], track: Track):
                       alpha=0.5, label="parked car")
     for ax in (ax_y, ax_v):
         _shade_turns(ax, track, lo, hi)
-    for r in results:
+    for r, (colour, label) in zip(results, _line_styles(results), strict=True):
         s = r.states[:, IX_S]
         keep = (s >= lo) & (s <= hi)
-        ax_y.plot(s[keep], r.states[keep, IX_Y], label=_label(r))
-        ax_v.plot(s[keep], r.states[keep, IX_VX])
+        ax_y.plot(s[keep], r.states[keep, IX_Y], color=colour, label=label)
+        ax_v.plot(s[keep], r.states[keep, IX_VX], color=colour)
     for bound in (track.bound_low, track.bound_high):
         ax_y.axhline(bound, color="black", ls="--", lw=0.8)
     ax_y.set_ylabel("y [m]")
@@ -218,8 +237,9 @@ def compute_time(results: Sequence[EpisodeResult], period: float = 0.05):
     """Maximum planning frequency 1 / compute time at each step vs the 20 Hz period (fig:res_14)."""
     fig = _figure(figsize=(9, 4), dpi=110)
     ax = fig.add_subplot()
-    for r in results:
-        ax.semilogy(r.t[1:], 1.0 / np.maximum(r.plan_times, 1e-6), ".", ms=2, label=_label(r))
+    for r, (colour, label) in zip(results, _line_styles(results), strict=True):
+        ax.semilogy(r.t[1:], 1.0 / np.maximum(r.plan_times, 1e-6), ".", ms=2, color=colour,
+                    label=label)
     ax.axhline(1.0 / period, color="#d62728", lw=1.5, label="controller rate (20 Hz)")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("max frequency [Hz]")
