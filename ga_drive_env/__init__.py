@@ -10,7 +10,7 @@ from gymnasium.envs.registration import register, registry
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.obstacles import EllipseObstacle
 from ga_drive_env.scenarios import SCENARIO_NAMES, ScenarioSpec, get_scenario
-from ga_drive_env.track import Track, load_track
+from ga_drive_env.tracks.track import Track, load_track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
 
 ENV_ID = "GaDrive/UrbanLap-v0"

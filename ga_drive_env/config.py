@@ -55,7 +55,7 @@ class EnvConfig:
     the progress term keeps an agent from learning to stop, the cost term from racing.
     20 / 3 keeps the tracking part of the reward the shipped PPO policy was trained with
     (2 times the weights before they were scaled by 0.3); its soft-constraint part is now
-    3.3 times larger (``planners/data/ppo_urban_lap/README.md``)."""
+    3.3 times larger (``planners/rl/data/ppo_urban_lap/README.md``)."""
     terminal_penalty: float = 50.0
     """Reward subtracted on collision, leaving the road or losing control [-]."""
 

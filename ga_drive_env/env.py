@@ -15,13 +15,14 @@ from ga_drive_env.config import EnvConfig
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
+from ga_drive_env.kernels.obstacles import IO_S
 from ga_drive_env.kernels.step import STATUS_NAMES, control_step, make_work
 from ga_drive_env.observation import build_observation, observation_space
-from ga_drive_env.obstacles import IO_S, as_array, check_on_track
+from ga_drive_env.obstacles import as_array, check_on_track
 from ga_drive_env.reward import RewardModel
 from ga_drive_env.scenarios import get_scenario
 from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y, NX
-from ga_drive_env.track import load_track
+from ga_drive_env.tracks.track import load_track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
 
 CONTROL_PERIOD = 0.05
@@ -155,7 +156,7 @@ class UrbanLapEnv(gym.Env):
         self._state[IX_Y] = y0
         self._state[IX_PSI] = theta_c
         self._state[IX_VX] = v0
-        self._state[IX_TAU] = self._plant.c_aero * v0 * v0 * self._plant.r_r / 2.0
+        self._state[IX_TAU] = self._plant.drag_torque(v0)
         self._start_s = s0
         self._time = 0.0
         self._steps = 0

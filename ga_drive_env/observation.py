@@ -31,7 +31,7 @@ from gymnasium import spaces
 from numba import njit
 
 from ga_drive_env.kernels.chs import heading_curvature, wrap_ds
-from ga_drive_env.obstacles import IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
+from ga_drive_env.kernels.obstacles import IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
 from ga_drive_env.state import IX_DELTA, IX_OMEGA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y
 
 OBS_LIMIT = 10.0

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_Y
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 from ga_drive_env.vehicle import VehicleParams
 
 VIEW_SIZE = 60.0

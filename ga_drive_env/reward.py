@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.cost import CostKernelParams, CostWeights, cost_params
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 from ga_drive_env.vehicle import VehicleParams
 
 

@@ -109,6 +109,14 @@ class VehicleParams:
         """l_f + l_r [m]."""
         return self.l_f + self.l_r
 
+    def drag_force(self, vx: float) -> float:
+        """Aerodynamic drag F_aero = c_aero V_x |V_x| at speed ``vx`` [m/s], in N."""
+        return self.c_aero * vx * abs(vx)
+
+    def drag_torque(self, vx: float) -> float:
+        """Torque on each rear wheel that balances drag at speed ``vx`` [m/s], in N m."""
+        return self.drag_force(vx) * self.r_r / 2.0
+
     @property
     def fz(self) -> float:
         """Vertical load per wheel, F_z = M g / 4 [N]."""

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ga_drive_env.info import StepInfo
-from ga_drive_env.obstacles import NO
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import NX
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 from ga_drive_env.vehicle import VehicleParams
 
 

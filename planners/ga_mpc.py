@@ -1,9 +1,9 @@
 """GA-MPC: the paper's genetic-algorithm NMPC as a policy (a thin shell over ``ga_kernels``).
 
-Each ``act`` runs one :func:`planners.ga_kernels.plan` call: the whole evolution (50 x 10
+Each ``act`` runs one :func:`planners.kernels.ga.plan` call: the whole evolution (50 x 10
 candidates by default) of the linear-ramp inputs ``u_j(i) = a_j i + b_j`` over a horizon of
 N = 20 steps of 0.12 s, each candidate integrated by the env's own model
-(:mod:`ga_drive_env.kernels.planner_model`: 0.06 s RK4, sub-stepped at low speed, the whole
+(:mod:`planners.kernels.planner_model`: 0.06 s RK4, sub-stepped at low speed, the whole
 population in lockstep) with the planner's nominal vehicle, and scored by eq:GA_cost1. The
 applied input is the best candidate's ``b`` (eq:GA_prob9 at i = 0), converted to the env's
 action.
@@ -24,15 +24,16 @@ from functools import cached_property
 import numpy as np
 
 from ga_drive_env.action import action_for_rates
+from ga_drive_env.checks import check_count
 from ga_drive_env.cost import CostKernelParams
 from ga_drive_env.info import StepInfo
-from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.state import NU, NX
 from planners.base import Plan
 from planners.context import PolicyContext, parse_info
-from planners.ga_kernels import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
-from planners.ga_kernels import plan as ga_plan
-from planners.horizon import HorizonConfig, check_count
+from planners.horizon import HorizonConfig
+from planners.kernels.ga import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
+from planners.kernels.ga import plan as ga_plan
+from planners.kernels.planner_model import tyre_table
 
 
 @dataclass(frozen=True)

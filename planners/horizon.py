@@ -2,24 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from ga_drive_env.checks import check_count, check_positive
 from ga_drive_env.cost import CostWeights
-
-
-def check_count(owner: str, name: str, value, minimum: int) -> None:
-    """Raise ValueError naming ``owner.name`` unless ``value`` is an integer >= ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
-
-
-def check_positive(owner: str, name: str, value) -> None:
-    """Raise ValueError naming ``owner.name`` unless ``value`` is finite and > 0."""
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name} must be finite and > 0, got {value!r}")
 
 
 @dataclass(frozen=True)

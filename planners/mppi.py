@@ -33,15 +33,16 @@ import numpy as np
 from numba import njit
 
 from ga_drive_env.action import action_for_rates
+from ga_drive_env.checks import check_count, check_positive
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
-from ga_drive_env.kernels.planner_model import rollout, tyre_table
-from ga_drive_env.obstacles import NO
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
 from planners.base import Plan
 from planners.context import PolicyContext, parse_info
-from planners.ga_kernels import evaluate_population
-from planners.horizon import HorizonConfig, check_count, check_positive
+from planners.horizon import HorizonConfig
+from planners.kernels.planner_model import rollout, tyre_table
+from planners.kernels.population import evaluate_population
 
 
 class MppiKernelParams(NamedTuple):
@@ -157,7 +158,7 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
         m: :class:`MppiKernelParams`.
         track: track table.
         vp: vehicle kernel parameters (nominal friction).
-        tyre: :class:`ga_drive_env.kernels.planner_model.TyreTable` of ``vp``.
+        tyre: :class:`planners.kernels.planner_model.TyreTable` of ``vp``.
         cp: cost kernel parameters.
         rng: ``np.random.Generator``.
         states: (N + 1, NX) written with the plan's predicted states.

@@ -84,8 +84,7 @@ class PurePursuitPolicy:
         error = self.target_speed(x[IX_S], info["v_ref"]) - vx
         self._integral = float(np.clip(self._integral + error * ctx.dt,
                                        -cfg.integral_limit, cfg.integral_limit))
-        drag = veh.c_aero * vx * abs(vx) * veh.r_r / 2.0
-        tau = drag + cfg.kp * error + cfg.ki * self._integral
+        tau = veh.drag_torque(vx) + cfg.kp * error + cfg.ki * self._integral
         targets = np.array([np.clip(delta, -veh.delta_max, veh.delta_max),
                             np.clip(tau, veh.tau_min, veh.tau_max)])
         u = rates_towards(targets, x[IX_DELTA], x[IX_TAU], ctx.dt, veh)

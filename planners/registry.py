@@ -33,7 +33,7 @@ def _pure_pursuit(context: PolicyContext) -> Policy:
 
 
 def _shipped_ppo(context: PolicyContext) -> Policy:
-    from planners.rl import Sb3Policy, shipped_model_path
+    from planners.rl.sb3 import Sb3Policy, shipped_model_path
 
     return Sb3Policy.load(shipped_model_path(), context, algorithm="ppo")
 
@@ -66,6 +66,6 @@ def make_policy(name: str, context: PolicyContext) -> Policy:
     if name in POLICIES:
         return POLICIES[name](context)
     algo, _, path = name.partition(":")
-    from planners.rl import Sb3Policy
+    from planners.rl.sb3 import Sb3Policy
 
     return Sb3Policy.load(path, context, algorithm=algo)

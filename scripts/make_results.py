@@ -22,11 +22,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ga_drive_env.scenarios import SCENARIO_NAMES
-from ga_drive_env.track import Track
-from planners.evaluation import EvalConfig, evaluate
-from planners.plots import write_figures
-from planners.report import read_metrics, write_metrics, write_summary
-from planners.results_doc import (
+from ga_drive_env.tracks.track import Track
+from planners.evaluation.episode import EvalConfig, evaluate
+from planners.evaluation.plots import write_figures
+from planners.evaluation.report import read_metrics, write_metrics, write_summary
+from planners.evaluation.results_doc import (
     machine_line,
     readme_block,
     replace_readme_block,
@@ -41,7 +41,7 @@ def available_policies() -> tuple[str, ...]:
     try:
         import stable_baselines3  # noqa: F401
 
-        from planners.rl import shipped_model_path
+        from planners.rl.sb3 import shipped_model_path
 
         if shipped_model_path().exists():
             names.append("ppo")

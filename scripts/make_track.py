@@ -1,7 +1,7 @@
 """Regenerate the shipped urban lap (SPEC §2): simulated survey, CHS fit, two CSV files.
 
 Writes ``urban_lap_survey.csv`` (the raw points, x,y [m]) and ``urban_lap_knots.csv``
-(s,x,y,tx,ty knots, read by :meth:`ga_drive_env.track.Track.urban_lap`) into ``--out-dir``.
+(s,x,y,tx,ty knots, read by :meth:`ga_drive_env.tracks.track.Track.urban_lap`) into ``--out-dir``.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ga_drive_env.track import DATA_DIR, URBAN_LAP_KNOTS_CSV, URBAN_LAP_SURVEY_CSV, Track
-from ga_drive_env.urban_lap import SURVEY_SEED, synthesise_survey
+from ga_drive_env.tracks.track import DATA_DIR, URBAN_LAP_KNOTS_CSV, URBAN_LAP_SURVEY_CSV, Track
+from ga_drive_env.tracks.urban_lap import SURVEY_SEED, synthesise_survey
 
 
 def main(argv: Sequence[str] | None = None) -> int:

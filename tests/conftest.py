@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from ga_drive_env.track import URBAN_LAP_SURVEY_CSV, Track
+from ga_drive_env.tracks.track import URBAN_LAP_SURVEY_CSV, Track
 
 # --- tracks --------------------------------------------------------------------------------
 

@@ -11,7 +11,7 @@
 | kappa     | centreline curvature theta'_cs                   | 1/m   | eq:CHS_2    |
 | u_k, p_k  | abscissa and position of a raw survey point      | m     | eq:res_1    |
 
-:class:`ga_drive_env.track.Track` owns the spline's arrays and calls these kernels. The
+:class:`ga_drive_env.tracks.track.Track` owns the spline's arrays and calls these kernels. The
 vehicle kernels read a dense, uniformly spaced table of ``theta_c`` and ``kappa`` sampled
 from it (linear interpolation costs one multiply-add, where the spline would cost an
 ``atan2`` and a segment search).
@@ -23,7 +23,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, vectorize
 
 
 class TrackTable(NamedTuple):
@@ -72,6 +72,12 @@ def wrap_ds(ds, length):
     """Abscissa difference ``ds`` [m] mapped onto (-length/2, length/2] via ``wrap_s``."""
     half = 0.5 * length
     return half - wrap_s(half - ds, length)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def wrap_angle(a):
+    """Angle ``a`` [rad] mapped onto (-pi, pi]; the one angle wrap (scalars and arrays)."""
+    return wrap_ds(a, 2.0 * math.pi)
 
 
 @njit(cache=True)

@@ -18,7 +18,7 @@ from numba import njit
 
 from ga_drive_env.kernels.chs import heading_curvature, table_cell
 from ga_drive_env.kernels.ellipse import ellipse_gap
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
 from ga_drive_env.state import IX_PSI, IX_S, IX_Y
 
 

@@ -35,7 +35,7 @@ from numba import njit
 from ga_drive_env.kernels.chs import heading_curvature, wrap_ds
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
 from ga_drive_env.kernels.fastmath import exp_clamped
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, propagate
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, propagate
 from ga_drive_env.state import (
     IU_DDELTA,
     IU_DTAU,
@@ -155,33 +155,40 @@ def ego_gaps(x, obstacles, track, c, gaps):
                                      obstacles[i, IO_A], obstacles[i, IO_B])
 
 
-@njit(cache=True)
-def stage_cost(x, u, v_ref, gaps, c):
-    """The four stage terms at one horizon step k.
+@njit(cache=True, inline="always")
+def stage_sum(l_state, l_input, l_cnstr_state, l_cnstr_input, l_obs, dt):
+    """One summand of eq:GA_cost1, ``(L_state / 2 + L_U / 2 + L_cnstr + L_Obs) dt`` [-].
+
+    The only place the stage terms are weighted and added; eq:GA_cost6's terminal summand is
+    this with no input terms (``l_input = l_cnstr_input = 0``).
 
     Args:
-        x: (NX,) state x_k.
-        u: (NU,) input u_k [rad/s, N m/s].
-        v_ref: reference speed [m/s].
-        gaps: (K,) ego-obstacle gaps at step k [m] (see :func:`ego_gaps`).
-        c: cost kernel parameters.
-
-    Returns:
-        ``(l_state, l_input, l_cnstr, l_obs)`` [1/s]: eq:GA_cost2, eq:GA_cost3, eq:GA_cost4
-        without L_Obs, and eq:GA_cost5.
+        l_state: L_state, eq:GA_cost2 [1/s].
+        l_input: L_U, eq:GA_cost3 [1/s].
+        l_cnstr_state: terms Z_1..Z_6 of eq:GA_cost4 [1/s].
+        l_cnstr_input: terms Z_7..Z_10 of eq:GA_cost4 [1/s].
+        l_obs: L_Obs, eq:GA_cost5 [1/s].
+        dt: step length [s].
     """
-    l_state = state_cost(x, v_ref, c)
-    l_input = input_cost(u, c)
-    l_cnstr = state_constraint_cost(x, c) + input_constraint_cost(u, c)
-    l_obs = obstacle_cost(gaps, c)
-    return l_state, l_input, l_cnstr, l_obs
+    return (0.5 * l_state + 0.5 * l_input + l_cnstr_state + l_cnstr_input + l_obs) * dt
+
+
+@njit(cache=True)
+def stage_cost(x, u, v_ref, gaps, c, dt):
+    """Stage cost of one step of length ``dt`` [s] at state ``x`` (NX,) and input ``u`` (NU,).
+
+    ``gaps`` (K,) are the ego-obstacle gaps at that step [m] (see :func:`ego_gaps`); returns
+    eq:GA_cost1's summand [-].
+    """
+    return stage_sum(state_cost(x, v_ref, c), input_cost(u, c), state_constraint_cost(x, c),
+                     input_constraint_cost(u, c), obstacle_cost(gaps, c), dt)
 
 
 @njit(cache=True)
 def terminal_cost(x, v_ref, gaps, c):
     """L_N of eq:GA_cost6 [-]: (L_state_N / 2 + state and obstacle penalties at N) dt."""
-    return (0.5 * state_cost(x, v_ref, c) + state_constraint_cost(x, c)
-            + obstacle_cost(gaps, c)) * c.dt
+    return stage_sum(state_cost(x, v_ref, c), 0.0, state_constraint_cost(x, c), 0.0,
+                     obstacle_cost(gaps, c), c.dt)
 
 
 @njit(cache=True)
@@ -219,7 +226,6 @@ def trajectory_cost(states, inputs, v_ref, predictions, track, c):
     total = 0.0
     for k in range(n):
         ego_gaps(states[k], predictions[k], track, c, gaps)
-        l_state, l_input, l_cnstr, l_obs = stage_cost(states[k], inputs[k], v_ref, gaps, c)
-        total += (0.5 * l_state + 0.5 * l_input + l_cnstr + l_obs) * c.dt  # eq:GA_cost1
+        total += stage_cost(states[k], inputs[k], v_ref, gaps, c, c.dt)
     ego_gaps(states[n], predictions[n], track, c, gaps)
     return total + terminal_cost(states[n], v_ref, gaps, c)

@@ -70,7 +70,7 @@ import math
 
 from numba import njit
 
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
 
 N_SCAN = 32
 """Directions sampled over the full circle before refinement in :func:`ellipse_gap` [-]."""

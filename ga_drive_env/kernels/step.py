@@ -20,11 +20,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ga_drive_env.kernels.chs import heading_curvature
+from ga_drive_env.kernels.chs import heading_curvature, wrap_angle
 from ga_drive_env.kernels.clearance import ego_clearances
 from ga_drive_env.kernels.cost import stage_cost
+from ga_drive_env.kernels.obstacles import propagate
 from ga_drive_env.kernels.vehicle import integrate
-from ga_drive_env.obstacles import propagate
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y, NX
 
 RUNNING, COLLISION, OFF_ROAD, LOSS_OF_CONTROL = 0, 1, 2, 3
@@ -47,7 +47,7 @@ def status_of(x, gaps, track, half_width):
     if abs(x[IX_Y]) > half_width:
         return OFF_ROAD
     theta_c, _ = heading_curvature(track, x[IX_S])
-    e_psi = (x[IX_PSI] - theta_c + math.pi) % (2.0 * math.pi) - math.pi
+    e_psi = wrap_angle(x[IX_PSI] - theta_c)
     speed = math.hypot(x[IX_VX], x[IX_VY])
     if abs(e_psi) > MAX_HEADING_ERROR or (
             speed > SIDESLIP_MIN_SPEED and abs(math.atan2(x[IX_VY], x[IX_VX])) > MAX_SIDESLIP):
@@ -91,8 +91,7 @@ def control_step(x, u, plant_dt, n_sub, track, p, work, obstacles_t0, time, obst
         x[:] = previous
     propagate(obstacles_t0, time, track.length, obstacles)
     ego_clearances(x, obstacles, xy, track, ego_a, ego_b, gaps)
-    l_state, l_input, l_cnstr, l_obs = stage_cost(x, u, v_ref, gaps, cost)
-    step_cost = (0.5 * l_state + 0.5 * l_input + l_cnstr + l_obs) * period
+    step_cost = stage_cost(x, u, v_ref, gaps, cost, period)
     status = status_of(x, gaps, track, half_width) if finite else LOSS_OF_CONTROL
     return step_cost, status
 

@@ -58,7 +58,7 @@ def body_rates(y, vx, vy, omega, tau, s_e, c_e, s_d, c_d, kappa, f_fc, f_rc, p):
 
     The plant and the planners share this function and :func:`actuator_rates` (one model);
     the plant passes exact Pacejka forces and ``math`` sines, the planners tabulated forces
-    and polynomial sines (:mod:`ga_drive_env.kernels.planner_model`). Branch-free, so a loop
+    and polynomial sines (:mod:`planners.kernels.planner_model`). Branch-free, so a loop
     over candidates that calls it vectorises.
 
     Args:

@@ -1,6 +1,6 @@
 """GA-MPC in closed loop on the paper's scenarios that fit the suite's budget (issue #3).
 
-Each episode is the evaluation script's own (:func:`planners.evaluation.run_episode`), seed
+Each episode is the evaluation script's own (:func:`planners.evaluation.episode.run_episode`), seed
 0, planner and plant at the scenario's defaults; the slower ones (``lap`` and ``parked`` at
 4 m/s, the friction sweep) run in ``scripts/make_results.py`` and ``docs/results.md``.
 """
@@ -10,7 +10,7 @@ import pytest
 
 from ga_drive_env import ENV_ID
 from planners.context import PolicyContext
-from planners.evaluation import EpisodeSpec, run_episode
+from planners.evaluation.episode import EpisodeSpec, run_episode
 from planners.ga_mpc import GaMpcPolicy
 
 pytestmark = pytest.mark.slow

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ga_drive_env.kernels import chs
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 
 
 def hermite_plain(track: Track, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -280,7 +280,7 @@ def test_tangent_fit_solves_eq_res_1_least_squares(stadium_track):
 
 _NO_JIT_SCRIPT = """
 import json, numpy as np
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 a = np.linspace(0, 2 * np.pi, 120, endpoint=False)
 track = Track.from_points(12.0 * np.column_stack((np.cos(a), np.sin(a))))
 s, y = track.to_frenet(np.array([10.0, -3.0]), np.array([2.0, 11.5]))

@@ -23,7 +23,7 @@ from ga_drive_env.kernels.cost import (
 )
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
 from ga_drive_env.kernels.fastmath import EXP_LIMIT
-from ga_drive_env.obstacles import NO
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 
 VEHICLE = VehicleParams()
@@ -129,13 +129,12 @@ def test_obstacle_penalty_is_reciprocal_and_clamped_at_overlap():
     assert obstacle_cost(np.empty(0), C) == 0.0
 
 
-def test_stage_cost_returns_the_four_terms():
+def test_stage_cost_weighs_the_four_terms_as_eq_ga_cost1():
     gaps = np.array([2.5])
-    l_state, l_input, l_cnstr, l_obs = stage_cost(X, U, 7.5, gaps, C)
-    assert l_state == pytest.approx(hand_state(X, 7.5), rel=1e-14)
-    assert l_input == pytest.approx(17.0 * 0.09 + 1.9e-7 * 640000.0, rel=1e-14)
-    assert l_cnstr == pytest.approx(hand_state_cnstr(X) + hand_input_cnstr(U), rel=1e-13)
-    assert l_obs == pytest.approx(0.47 / (2.5 + 0.053), rel=1e-14)
+    l_input = 17.0 * 0.09 + 1.9e-7 * 640000.0
+    expected = (0.5 * hand_state(X, 7.5) + 0.5 * l_input + hand_state_cnstr(X)
+                + hand_input_cnstr(U) + 0.47 / (2.5 + 0.053)) * 0.05
+    assert stage_cost(X, U, 7.5, gaps, C, 0.05) == pytest.approx(expected, rel=1e-13)
 
 
 def test_terminal_cost_matches_eq_ga_cost6():

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ga_drive_env.kernels.ellipse import ellipse_gap, ellipse_gap_approx, obstacle_gaps
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, NO
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, NO
 
 EGO_A, EGO_B = 2.0, 0.95
 OBS_A, OBS_B = 2.0, 1.0

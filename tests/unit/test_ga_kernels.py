@@ -9,15 +9,14 @@ import pytest
 from ga_drive_env.cost import CostWeights, cost_params
 from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
-from ga_drive_env.kernels.planner_model import rollout, tyre_table
-from ga_drive_env.obstacles import NO
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
-from planners.ga_kernels import (
+from planners.ga_mpc import GAConfig
+from planners.kernels.ga import (
     N_KEPT,
     NG,
     candidate_inputs,
     crossover,
-    evaluate_population,
     fitness_of,
     initial_population,
     mutate,
@@ -27,7 +26,8 @@ from planners.ga_kernels import (
     roulette_select,
     variational,
 )
-from planners.ga_mpc import GAConfig
+from planners.kernels.planner_model import rollout, tyre_table
+from planners.kernels.population import evaluate_population
 
 VEHICLE = VehicleParams()
 VP = VEHICLE.kernel()

@@ -10,8 +10,8 @@ from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.vehicle import VehicleParams
 from planners.base import Plan, SupportsPlan
 from planners.context import PolicyContext
+from planners.evaluation.timing import time_plans
 from planners.ga_mpc import GAConfig, GaMpcPolicy, shift_ramp
-from planners.timing import time_plans
 
 NO_OBSTACLES = np.zeros((0, 7))
 

@@ -20,7 +20,14 @@ import pytest
 pytest.importorskip("highway_env")
 
 from ga_drive_env import ENV_ID  # noqa: E402
-from ga_drive_env.highway_track import (  # noqa: E402
+from ga_drive_env.highway.bridge import (  # noqa: E402
+    BridgeConfig,
+    HighwayBridge,
+    ego_state,
+    highway_vehicle,
+    make_highway_env,
+)
+from ga_drive_env.highway.track import (  # noqa: E402
     fit_deviation,
     loop_nodes,
     racetrack_loop,
@@ -40,13 +47,6 @@ from ga_drive_env.state import (  # noqa: E402
     IX_Y,
 )
 from planners.context import PolicyContext  # noqa: E402
-from planners.highway_bridge import (  # noqa: E402
-    BridgeConfig,
-    HighwayBridge,
-    ego_state,
-    highway_vehicle,
-    make_highway_env,
-)
 from planners.registry import make_policy  # noqa: E402
 
 S_AT_B = 55.0
@@ -275,7 +275,7 @@ def test_pure_pursuit_drives_the_racetrack(bridge, track):
 
 
 def test_evaluate_script_on_highway(tmp_path):
-    from scripts.evaluate_policy import main
+    from planners.cli.evaluate import main
 
     assert main(["--env", "highway:racetrack-v0", "--policy", "pure-pursuit", "--seeds", "0",
                  "--time-limit", "1", "--out", str(tmp_path), "--run-name", "hw", "--quiet",

@@ -6,7 +6,7 @@ import pytest
 from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.state import IX_OMEGA, IX_S, IX_TAU, IX_VX, IX_Y, NX
 from ga_drive_env.vehicle import VehicleParams
-from planners.metrics import (
+from planners.evaluation.metrics import (
     METRIC_COLUMNS,
     body_accelerations,
     episode_metrics,

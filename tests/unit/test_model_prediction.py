@@ -1,7 +1,7 @@
 """The planners' model (RK4 at 0.06 s) against the plant (RK4 at 0.01 s) over a horizon.
 
 Same equations and the same nominal friction on both sides; the planners' side
-(:mod:`ga_drive_env.kernels.planner_model`) adds the coarser step, its own sub-step rule, the
+(:mod:`planners.kernels.planner_model`) adds the coarser step, its own sub-step rule, the
 tabulated tyre and polynomial sines. Measured over the 2.4 s horizon (20 x 0.12 s) on the
 cases below: at most 3.2 cm in s, 0.84 cm in y, 0.67 mrad in psi and 1.6 cm/s in V_x, all in
 the 18 m/s full-braking case (it ends near 2.6 m/s, where the stiff tyres make the
@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 
 from ga_drive_env.kernels.chs import TrackTable
-from ga_drive_env.kernels.planner_model import rollout as planner_rollout
-from ga_drive_env.kernels.planner_model import tyre_table
 from ga_drive_env.kernels.vehicle import rollout
 from ga_drive_env.vehicle import VehicleParams
-from planners.ga_kernels import candidate_inputs
+from planners.kernels.ga import candidate_inputs
+from planners.kernels.planner_model import rollout as planner_rollout
+from planners.kernels.planner_model import tyre_table
 
 VP = VehicleParams().kernel()
 TYRE = tyre_table(VP.b, VP.c, VP.e)

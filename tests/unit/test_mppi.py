@@ -7,10 +7,10 @@ import pytest
 
 from ga_drive_env.cost import CostWeights, cost_params
 from ga_drive_env.kernels.chs import TrackTable
-from ga_drive_env.kernels.planner_model import tyre_table
-from ga_drive_env.obstacles import NO
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 from planners.context import PolicyContext
+from planners.kernels.planner_model import tyre_table
 from planners.mppi import (
     MPPIConfig,
     MppiPolicy,

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from ga_drive_env.obstacles import (
+from ga_drive_env.kernels.obstacles import (
     IO_A,
     IO_B,
     IO_S,
@@ -17,11 +17,9 @@ from ga_drive_env.obstacles import (
     IO_VY,
     IO_Y,
     NO,
-    EllipseObstacle,
-    as_array,
-    check_on_track,
     propagate,
 )
+from ga_drive_env.obstacles import EllipseObstacle, as_array, check_on_track
 
 LENGTH = 500.0
 

@@ -1,4 +1,4 @@
-"""The planners' model (ga_drive_env.kernels.planner_model): tyre table, sub-step rule,
+"""The planners' model (planners.kernels.planner_model): tyre table, sub-step rule,
 Jacobian, and the lockstep population against one candidate at a time."""
 
 import math
@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 from ga_drive_env.kernels.chs import TrackTable
-from ga_drive_env.kernels.planner_model import (
+from ga_drive_env.kernels.tire import lateral_force
+from ga_drive_env.kernels.vehicle import derivatives
+from ga_drive_env.state import IX_OMEGA, IX_VY, NX
+from ga_drive_env.vehicle import VehicleParams
+from planners.kernels.planner_model import (
     R_U1,
     R_U2,
     R_X,
@@ -21,10 +25,6 @@ from ga_drive_env.kernels.planner_model import (
     tyre_cell,
     tyre_table,
 )
-from ga_drive_env.kernels.tire import lateral_force
-from ga_drive_env.kernels.vehicle import derivatives
-from ga_drive_env.state import IX_OMEGA, IX_VY, NX
-from ga_drive_env.vehicle import VehicleParams
 
 VP = VehicleParams().kernel()
 TYRE = tyre_table(VP.b, VP.c, VP.e)

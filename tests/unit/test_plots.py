@@ -2,7 +2,7 @@
 
 from types import SimpleNamespace
 
-from planners.plots import _line_styles
+from planners.evaluation.plots import _line_styles
 
 
 def episode(v_ref, seed):

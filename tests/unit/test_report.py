@@ -1,6 +1,6 @@
 """Markdown tables of the results: one cell per column, whatever the text holds."""
 
-from planners.report import SUMMARY_COLUMNS, markdown_table, md_row, paper_outcome
+from planners.evaluation.report import SUMMARY_COLUMNS, markdown_table, md_row, paper_outcome
 
 
 def cells(line):

@@ -8,8 +8,8 @@ pytest.importorskip("stable_baselines3")
 
 from ga_drive_env import ENV_ID  # noqa: E402
 from planners import PolicyContext, make_policy  # noqa: E402
-from planners.evaluation import run_episode  # noqa: E402
-from planners.rl import Sb3Policy, TrainConfig, shipped_model_path  # noqa: E402
+from planners.evaluation.episode import run_episode  # noqa: E402
+from planners.rl.sb3 import Sb3Policy, TrainConfig, shipped_model_path  # noqa: E402
 from scripts import train_rl  # noqa: E402
 
 

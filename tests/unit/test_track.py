@@ -9,8 +9,9 @@ import pickle
 import numpy as np
 import pytest
 
-from ga_drive_env.track import EARTH_RADIUS, URBAN_LAP_KNOTS_CSV, Track, _wrap_angle, load_track
-from ga_drive_env.urban_lap import URBAN_LAP_DESIGN, synthesise_survey, urban_lap_centreline
+from ga_drive_env.kernels.chs import wrap_angle
+from ga_drive_env.tracks.track import EARTH_RADIUS, URBAN_LAP_KNOTS_CSV, Track, load_track
+from ga_drive_env.tracks.urban_lap import URBAN_LAP_DESIGN, synthesise_survey, urban_lap_centreline
 
 
 def knot_arrays(track: Track) -> dict:
@@ -118,7 +119,7 @@ def test_non_finite_queries_raise(urban_lap):
 
 def test_angle_wrap_is_half_open_at_minus_pi():
     a = np.array([math.pi, -math.pi, 3 * math.pi, 0.3 + 4 * math.pi, -0.3 - 2 * math.pi, 0.0])
-    np.testing.assert_allclose(_wrap_angle(a), [math.pi, math.pi, math.pi, 0.3, -0.3, 0.0],
+    np.testing.assert_allclose(wrap_angle(a), [math.pi, math.pi, math.pi, 0.3, -0.3, 0.0],
                                atol=1e-12)
 
 

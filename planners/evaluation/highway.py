@@ -1,8 +1,9 @@
 """Our policies on highway-env's racetrack: episodes, seed sweeps, tables and the top view.
 
-:func:`run_highway_episode` is :func:`planners.evaluation.run_episode` for a
-:class:`~planners.highway_bridge.HighwayBridge`: the same loop, the same
-:class:`~planners.evaluation.EpisodeResult` and the same :func:`planners.metrics.episode_metrics`,
+:func:`run_highway_episode` is :func:`planners.evaluation.episode.run_episode` for a
+:class:`~ga_drive_env.highway.bridge.HighwayBridge`: the same loop, the same
+:class:`~planners.evaluation.episode.EpisodeResult` and the same
+:func:`planners.evaluation.metrics.episode_metrics`,
 plus four columns of its own (``HIGHWAY_COLUMNS``). An episode is *completed* when it runs
 highway-env's whole ``duration`` (300 s on racetrack-v0) without a collision or leaving the
 road. Collisions are highway-env's (rectangles, ``crashed``); clearances are our accurate
@@ -21,15 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ga_drive_env.highway_track import racetrack_track
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
-from ga_drive_env.render import ellipse_outline
-from ga_drive_env.state import IX_PSI, IX_S, IX_Y
-from ga_drive_env.track import Track
-from planners.base import Policy, SupportsPlan
-from planners.context import PolicyContext
-from planners.evaluation import EpisodeResult, EpisodeSpec
-from planners.highway_bridge import (
+from ga_drive_env.highway.bridge import (
     ENV_PREFIX,
     HIGHWAY_LENGTH,
     HIGHWAY_WIDTH,
@@ -38,10 +31,18 @@ from planners.highway_bridge import (
     body_ellipse,
     make_highway_env,
 )
-from planners.metrics import episode_metrics
-from planners.pool import run_jobs
+from ga_drive_env.highway.track import racetrack_track
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
+from ga_drive_env.render import ellipse_outline
+from ga_drive_env.state import IX_PSI, IX_S, IX_Y
+from ga_drive_env.tracks.track import Track
+from planners.base import Policy, SupportsPlan
+from planners.context import PolicyContext
+from planners.evaluation.episode import EpisodeResult, EpisodeSpec
+from planners.evaluation.metrics import episode_metrics
+from planners.evaluation.pool import run_jobs
+from planners.evaluation.report import markdown_table
 from planners.registry import make_policy, validate_policy_name
-from planners.report import markdown_table
 
 HIGHWAY_COLUMNS = ("highway_off_road_steps", "highway_step_ms", "laps", "off_road")
 """Columns added to the metrics: steps where highway-env's own ``on_road`` is False, mean

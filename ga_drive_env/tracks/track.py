@@ -37,12 +37,13 @@ from typing import NamedTuple
 import numpy as np
 
 from ga_drive_env.kernels import chs
+from ga_drive_env.kernels.chs import wrap_angle
 
-DATA_DIR = Path(__file__).resolve().parent / "data"
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 URBAN_LAP_KNOTS_CSV = DATA_DIR / "urban_lap_knots.csv"
 """Knots of the shipped urban lap (:meth:`Track.urban_lap`)."""
 URBAN_LAP_SURVEY_CSV = DATA_DIR / "urban_lap_survey.csv"
-"""The simulated survey they were fitted to (:func:`ga_drive_env.urban_lap.synthesise_survey`)."""
+"""The simulated survey they were fitted to (``tracks.urban_lap.synthesise_survey``)."""
 EARTH_RADIUS = 6_371_008.8
 """Mean Earth radius used by the lat/lon projection [m]."""
 MIN_POINTS = 10
@@ -210,7 +211,7 @@ class Track:
 
     def heading_error(self, s: np.ndarray | float, psi: np.ndarray | float) -> np.ndarray:
         """``psi - theta_c(s)`` wrapped to (-pi, pi] [rad]."""
-        return _wrap_angle(np.asarray(psi, dtype=float) - self.heading(s))
+        return wrap_angle(np.asarray(psi, dtype=float) - self.heading(s))
 
     def table(self, spacing: float = 0.05) -> chs.TrackTable:
         """Uniform heading/curvature table for the kernels, sampled from the exact spline.
@@ -372,7 +373,7 @@ class Track:
     def urban_lap(cls) -> Track:
         """The shipped urban lap (SPEC §2), loaded from its knots.
 
-        The knots come from :mod:`ga_drive_env.urban_lap` via ``scripts/make_track.py``.
+        The knots come from :mod:`ga_drive_env.tracks.urban_lap` via ``scripts/make_track.py``.
         """
         return cls.from_csv(URBAN_LAP_KNOTS_CSV, name="urban_lap")
 
@@ -397,11 +398,6 @@ def load_track(spec: str | os.PathLike | Track) -> Track:
         return Track.from_csv(spec)
     raise ValueError(f"track must be 'urban_lap', the path of an existing .csv file or a "
                      f"Track, got {spec!r}")
-
-
-def _wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angles [rad] wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def _as_points(xy: object, name: str) -> np.ndarray:

@@ -23,12 +23,12 @@ from ga_drive_env.state import IX_DELTA, IX_TAU
 from planners.context import PolicyContext
 
 ALGORITHMS = ("ppo", "sac")
-SHIPPED_MODEL = "data/ppo_urban_lap/model.zip"
+SHIPPED_MODEL = "rl/data/ppo_urban_lap/model.zip"
 """The trained PPO policy that ships with the package (relative to ``planners``)."""
 
 
 def shipped_model_path() -> Path:
-    """Path of the shipped PPO model (see ``planners/data/ppo_urban_lap/README.md``)."""
+    """Path of the shipped PPO model (see ``planners/rl/data/ppo_urban_lap/README.md``)."""
     return Path(str(resources.files("planners").joinpath(SHIPPED_MODEL)))
 
 
@@ -196,7 +196,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
-    from planners.rl_progress import TqdmCallback, plot_learning_curve
+    from planners.rl.progress import TqdmCallback, plot_learning_curve
 
     torch.set_num_threads(1)  # small MLPs: threads only add contention on 2 cores
     out = Path(cfg.out)

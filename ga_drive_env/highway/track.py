@@ -4,7 +4,7 @@ highway-env (``pip install -e '.[highway]'``) builds roads from pieces: ``Straig
 ``CircularLane`` objects between named nodes, ``"a" -> "b" -> ... -> "a"`` for a loop, each
 piece holding one lane per lane index. :func:`sample_lane_loop` walks such a loop and samples
 one line of it densely with ``lane.position(longitudinal, lateral)``; :meth:`LaneLoop.fit`
-turns the samples into a :class:`~ga_drive_env.track.Track` (arc-length ``s``, eq:res_1 fit).
+turns the samples into a :class:`~ga_drive_env.tracks.track.Track` (arc-length ``s``, eq:res_1 fit).
 
 **Joints.** highway-env's pieces do not meet exactly. On ``racetrack-v0``'s centre line
 (lane 0 moved half a lane to the left, the line between its two lanes) the arcs overrun the
@@ -43,7 +43,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 
 DEFAULT_DROP = 3.0
 """Samples within this distance of a joint are left out of the fit [m]."""

@@ -1,4 +1,4 @@
-"""Training progress for :func:`planners.rl.train`: a tqdm bar and the learning-curve figure.
+"""Training progress for :func:`planners.rl.sb3.train`: a tqdm bar and the learning-curve figure.
 
 Imported only while training (it needs stable-baselines3 at import time).
 """

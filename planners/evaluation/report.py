@@ -9,8 +9,8 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 
-from planners.evaluation import EpisodeResult, EvalConfig
-from planners.metrics import METRIC_COLUMNS
+from planners.evaluation.episode import EpisodeResult, EvalConfig
+from planners.evaluation.metrics import METRIC_COLUMNS
 
 SUMMARY_COLUMNS = (
     ("policy", "policy", "{}"), ("scenario", "scenario", "{}"), ("v_ref", "v_ref", "{:g}"),

@@ -20,8 +20,8 @@ from ga_drive_env import ENV_ID
 from ga_drive_env.scenarios import get_scenario
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
-from planners.metrics import episode_metrics
-from planners.pool import run_jobs
+from planners.evaluation.metrics import episode_metrics
+from planners.evaluation.pool import run_jobs
 from planners.registry import make_policy, validate_policy_name
 
 
@@ -58,7 +58,7 @@ class EpisodeResult:
         stage_costs: (T,) paper stage cost times dt per step [-].
         plans: predicted states (N + 1, NX) behind each action, or None per step.
         termination: why the episode ended.
-        metrics: :func:`planners.metrics.episode_metrics` plus the spec's fields.
+        metrics: :func:`planners.evaluation.metrics.episode_metrics` plus the spec's fields.
         obstacle_names: names of the obstacles in column order.
     """
 

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
 from ga_drive_env.render import ellipse_outline
 from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
-from ga_drive_env.track import Track
-from planners.evaluation import EpisodeResult
+from ga_drive_env.tracks.track import Track
+from planners.evaluation.episode import EpisodeResult
 
 TURN_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#ff7f0e")
 """Turn 1..4 colours, as the paper shades its turns."""

@@ -8,7 +8,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from planners.report import comparison_table, markdown_table
+from planners.evaluation.report import comparison_table, markdown_table
 
 README_START = "<!-- results:start -->"
 README_END = "<!-- results:end -->"

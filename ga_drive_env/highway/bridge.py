@@ -2,9 +2,9 @@
 
 :class:`HighwayBridge` wraps a highway-env env configured by :class:`BridgeConfig` and gives
 a policy what ``GaDrive/UrbanLap-v0`` would: a :class:`~ga_drive_env.info.StepInfo` and our
-observation, on the :class:`~ga_drive_env.track.Track` of highway-env's road
-(:func:`ga_drive_env.highway_track.racetrack_track`). World positions and headings need no
-conversion (see :mod:`ga_drive_env.highway_track`, *Orientation*).
+observation, on the :class:`~ga_drive_env.tracks.track.Track` of highway-env's road
+(:func:`ga_drive_env.highway.track.racetrack_track`). World positions and headings need no
+conversion (see :mod:`ga_drive_env.highway.track`, *Orientation*).
 
 **highway-env's ego** (``Vehicle`` under ``ContinuousAction``) is a kinematic bicycle with
 its CoG at mid-length, ``l_r = LENGTH / 2`` = 2.5 m and wheelbase ``LENGTH`` = 5 m. Each step
@@ -98,18 +98,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ga_drive_env.action import MODE_RATE, input_rates
+from ga_drive_env.checks import check_count, check_positive
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.cost import CostWeights
 from ga_drive_env.info import StepInfo
+from ga_drive_env.kernels.chs import wrap_angle
 from ga_drive_env.kernels.cost import stage_cost
 from ga_drive_env.kernels.ellipse import ellipse_gap
+from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y, NO
 from ga_drive_env.kernels.vehicle import integrate
 from ga_drive_env.observation import build_observation, observation_size
-from ga_drive_env.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y, NO
 from ga_drive_env.state import IX_DELTA, IX_OMEGA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y, NX
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
-from planners.horizon import check_count, check_positive
 
 ENV_PREFIX = "highway:"
 """``--env`` values naming a highway-env id start with this."""
@@ -245,7 +246,7 @@ def course_steering(turn: float, speed: float, dt: float) -> float:
 
 def drive_acceleration(tau: float, vx: float, vehicle: VehicleParams) -> float:
     """Longitudinal acceleration [m/s^2] of our car at torque ``tau`` [N m] and ``vx`` [m/s]."""
-    return (2.0 * tau / vehicle.r_r - vehicle.c_aero * vx * abs(vx)) / vehicle.m
+    return (2.0 * tau / vehicle.r_r - vehicle.drag_force(vx)) / vehicle.m
 
 
 def obstacle_rows(track: Track, xy: np.ndarray, headings: np.ndarray, velocities: np.ndarray,
@@ -271,7 +272,7 @@ def obstacle_rows(track: Track, xy: np.ndarray, headings: np.ndarray, velocities
     v = np.asarray(velocities, dtype=np.float64).reshape(-1, 2)
     out[:, IO_S] = s
     out[:, IO_Y] = y
-    out[:, IO_THETA] = np.pi - np.mod(np.pi - (np.asarray(headings) - theta_c), 2.0 * np.pi)
+    out[:, IO_THETA] = wrap_angle(np.asarray(headings, dtype=np.float64) - theta_c)
     out[:, IO_VS] = (v * t).sum(axis=1) / (1.0 - kappa * y)
     out[:, IO_VY] = (v * n).sum(axis=1)
     out[:, IO_A:IO_B + 1] = np.asarray(semi_axes, dtype=np.float64).reshape(-1, 2)
@@ -335,7 +336,7 @@ class HighwayBridge:
         ego = self._ego()
         v = self.vehicle
         self._delta = 0.0
-        self._tau = v.c_aero * ego.speed * abs(ego.speed) * v.r_r / 2.0
+        self._tau = v.drag_torque(float(ego.speed))
         self._steering = 0.0
         self._omega = 0.0
         self._slip = 0.0
@@ -453,8 +454,6 @@ class HighwayBridge:
             self._start_s = self._s
         obstacles = self.obstacles()
         gaps = self.clearances()
-        l_state, l_input, l_cnstr, l_obs = stage_cost(x, self._u, self.config.v_ref, gaps,
-                                                      self._cost)
         cfg = self._obs_config
         obs = np.zeros(observation_size(cfg.n_preview, cfg.n_obstacles_observed),
                        dtype=np.float32)
@@ -466,6 +465,6 @@ class HighwayBridge:
             time=float(self.env.unwrapped.time), progress=self._s - self._start_s,
             min_clearance=float(gaps.min()) if gaps.size else math.inf, clearances=gaps,
             input=self._u.copy(),
-            stage_cost=(0.5 * l_state + 0.5 * l_input + l_cnstr + l_obs) * self.dt,
+            stage_cost=stage_cost(x, self._u, self.config.v_ref, gaps, self._cost, self.dt),
             termination=None, reward_terms={"highway_reward": self._reward})
         return obs, info

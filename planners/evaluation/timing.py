@@ -2,7 +2,7 @@
 
 :func:`time_plans` times the one-call plan kernel of GA-MPC (50 x 10 candidates, 20 steps of
 0.12 s, 40 model steps each) or MPPI (500 samples), and splits the time between the rollouts
-(:func:`planners.ga_kernels.evaluate_population`, model and cost) and the rest (population
+(:func:`planners.kernels.ga.evaluate_population`, model and cost) and the rest (population
 bookkeeping, random draws, obstacle prediction, the returned plan's states). The GA's split
 replays the 10 generations of one of its own plans through the evaluation alone.
 """
@@ -17,13 +17,14 @@ import numpy as np
 
 from ga_drive_env.cost import CostWeights
 from ga_drive_env.kernels.cost import predict_obstacles
-from ga_drive_env.kernels.planner_model import tyre_table
-from ga_drive_env.obstacles import NO
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, NU, NX
-from ga_drive_env.track import Track
+from ga_drive_env.tracks.track import Track
 from ga_drive_env.vehicle import VehicleParams
-from planners.ga_kernels import NG, evaluate_population, plan
 from planners.ga_mpc import GAConfig
+from planners.kernels.ga import NG, plan
+from planners.kernels.planner_model import tyre_table
+from planners.kernels.population import evaluate_population
 from planners.mppi import MPPIConfig, mppi_plan
 
 PLANNERS = ("ga-mpc", "mppi")

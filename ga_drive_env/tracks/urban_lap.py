@@ -4,8 +4,8 @@ The paper's GPS survey is not public, so the lap is reconstructed: a design cent
 (:func:`urban_lap_centreline`: four straights along a block, four turns of cosine curvature
 ramps and circular arcs), a simulated log of one lap driven along it
 (:func:`synthesise_survey`, fixed seed :data:`SURVEY_SEED`), and the CHS fitted to that log
-by :meth:`ga_drive_env.track.Track.from_points`. ``scripts/make_track.py`` runs the three and
-writes the CSV files that :meth:`ga_drive_env.track.Track.urban_lap` loads; nothing here runs
+by :meth:`ga_drive_env.tracks.track.Track.from_points`. ``scripts/make_track.py`` runs the three and
+writes the CSV files that :meth:`ga_drive_env.tracks.track.Track.urban_lap` loads; nothing here runs
 when the env starts.
 """
 

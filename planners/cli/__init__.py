@@ -1,0 +1,1 @@
+"""Command-line entry points (``ga-drive-evaluate``, ``ga-drive-train``, ``ga-drive-benchmark``)."""

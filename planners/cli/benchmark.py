@@ -1,0 +1,83 @@
+"""Benchmarks (SPEC §8): env steps/s against highway-env, and planner plans/s.
+
+ga-drive-benchmark env        # UrbanLap-v0 and highway-env racetrack-v0, same run
+ga-drive-benchmark planner    # GA-MPC and MPPI plans/s, both cores and one core
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from collections.abc import Sequence
+from pathlib import Path
+
+import gymnasium as gym
+
+import ga_drive_env
+from ga_drive_env.benchmark import time_steps
+
+
+def bench_env(n_steps: int, highway_steps: int) -> dict:
+    """Steps/s of UrbanLap-v0 (random actions, no render) and of racetrack-v0 if installed."""
+    out = {"urban_lap_steps_per_s": time_steps(
+        lambda: gym.make(ga_drive_env.ENV_ID, scenario="traffic", randomize=True), n_steps)}
+    try:
+        import highway_env  # noqa: F401  (registers racetrack-v0)
+    except ImportError:
+        out["racetrack_steps_per_s"] = None
+        return out
+    os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+    gym.register_envs(highway_env)
+    out["racetrack_steps_per_s"] = time_steps(lambda: gym.make("racetrack-v0"), highway_steps,
+                                              warmup=5)
+    out["ratio"] = out["urban_lap_steps_per_s"] / out["racetrack_steps_per_s"]
+    return out
+
+
+def bench_planner(n_plans: int) -> list[dict]:
+    """Plans/s of GA-MPC and MPPI at default sizes, on all cores and on one core."""
+    from planners.evaluation.timing import PLANNERS, time_plans
+
+    rows = []
+    for threads in (os.cpu_count(), 1):
+        for planner in PLANNERS:
+            rows.append(time_plans(planner, n_plans=n_plans, n_threads=threads).as_dict())
+    return rows
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; prints a table and writes JSON with ``--json``."""
+    p = argparse.ArgumentParser(prog="ga-drive-benchmark", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("what", choices=["env", "planner"])
+    p.add_argument("--steps", type=int, default=20_000, help="UrbanLap steps to time")
+    p.add_argument("--highway-steps", type=int, default=300, help="racetrack-v0 steps to time")
+    p.add_argument("--plans", type=int, default=200, help="plans to time per planner")
+    p.add_argument("--json", type=Path, help="also write the figures here")
+    args = p.parse_args(argv)
+    if args.what == "env":
+        result = bench_env(args.steps, args.highway_steps)
+        print(f"UrbanLap-v0     {result['urban_lap_steps_per_s']:12.0f} steps/s")
+        if result.get("racetrack_steps_per_s"):
+            print(f"racetrack-v0    {result['racetrack_steps_per_s']:12.1f} steps/s")
+            print(f"ratio           {result['ratio']:12.0f} x")
+        else:
+            print("racetrack-v0    highway-env not installed")
+    else:
+        result = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+                  "planners": bench_planner(args.plans)}
+        print(f"{'planner':8s} {'threads':>7s} {'plans/s':>9s} {'ms/plan':>8s} "
+              f"{'rollout ms':>10s} {'other ms':>9s}")
+        for row in result["planners"]:
+            print(f"{row['planner']:8s} {row['n_threads']:7d} {row['plans_per_s']:9.0f} "
+                  f"{row['ms_per_plan']:8.2f} {row['rollout_ms']:10.2f} "
+                  f"{row['bookkeeping_ms']:9.2f}")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

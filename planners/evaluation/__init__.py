@@ -1,0 +1,1 @@
+"""Evaluation: the episode loop, sweeps, metrics, figures, reports, results document, timing."""

@@ -1,0 +1,1 @@
+"""Numba kernels of the sampling planners: planner model, population cost, GA operators."""

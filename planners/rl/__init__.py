@@ -1,0 +1,1 @@
+"""Reinforcement learning with stable-baselines3: the policy wrapper, training, progress."""
