@@ -1,13 +1,24 @@
-"""The paper's scenarios as data (``data/scenarios.json``), and their validation."""
+"""The paper's scenarios as data (``data/scenarios.json``), and their validation.
+
+A scenario is one entry of that file: adding one there is all it takes. Its keys are
+:data:`SCENARIO_KEYS` (the optional ones :data:`OPTIONAL_SCENARIO_KEYS`); an obstacle's are
+the fields of :class:`EllipseObstacle` plus ``why``, the reason for its placement. Any other
+key raises, so a misspelt one cannot be dropped silently.
+"""
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from functools import cache
 from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ga_drive_env.obstacles import EllipseObstacle
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
 
 
 @dataclass(frozen=True)
@@ -23,6 +34,11 @@ class ScenarioSpec:
             last, is the env's default.
         start_s: the ego's start abscissa [m].
         obstacles: obstacles at t = 0, in the curvilinear frame.
+        paper_outcome: what the paper reports for this experiment (sec:res).
+        paper_outcome_by_mu: (plant mu [-], outcome) pairs where the paper reports another
+            outcome at that friction.
+        figures: names of this scenario's own figures in the evaluation
+            (``planners.evaluation.plots.SCENARIO_FIGURES``).
     """
 
     name: str
@@ -32,45 +48,102 @@ class ScenarioSpec:
     mus: tuple[float, ...]
     start_s: float
     obstacles: tuple[EllipseObstacle, ...]
+    paper_outcome: str
+    paper_outcome_by_mu: tuple[tuple[float, str], ...] = ()
+    figures: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.v_refs or min(self.v_refs) < 0:
             raise ValueError(f"ScenarioSpec.v_refs must be non-empty and >= 0, got {self.v_refs}")
         if not self.mus or min(self.mus) <= 0:
             raise ValueError(f"ScenarioSpec.mus must be non-empty and > 0, got {self.mus}")
+        if not isinstance(self.paper_outcome, str) or not self.paper_outcome:
+            raise ValueError(f"ScenarioSpec.paper_outcome of {self.name!r} must be a non-empty "
+                             f"str, got {self.paper_outcome!r}")
+        for mu, _ in self.paper_outcome_by_mu:
+            if mu not in self.mus:
+                raise ValueError(f"ScenarioSpec.paper_outcome_by_mu of {self.name!r}: mu {mu:g} "
+                                 f"is not one of the scenario's mus {self.mus}")
 
     @property
     def default_mu(self) -> float:
         """Plant friction when none is given: dry road (0.7) if listed, else the last [-]."""
         return 0.7 if 0.7 in self.mus else self.mus[-1]
 
+    def paper_outcome_at(self, mu: float) -> str:
+        """What the paper reports for this experiment at plant friction ``mu`` [-]."""
+        return dict(self.paper_outcome_by_mu).get(round(mu, 3), self.paper_outcome)
 
-def _obstacle(entry: dict) -> EllipseObstacle:
-    keys = ("name", "s", "y", "theta", "v_s", "v_y", "a", "b")
-    return EllipseObstacle(**{k: entry[k] for k in keys if k in entry})
+
+REQUIRED_SCENARIO_KEYS = ("description", "paper_outcome", "v_refs", "default_v_ref", "mus",
+                          "start_s", "obstacles")
+"""Keys every scenario entry must have (its name is the entry's key)."""
+OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures")
+"""Keys a scenario entry may have: ``{"mu": outcome}`` overrides, per-scenario figure names."""
+SCENARIO_KEYS = REQUIRED_SCENARIO_KEYS + OPTIONAL_SCENARIO_KEYS
+"""Every key allowed in a scenario entry."""
+OBSTACLE_KEYS = (*(f.name for f in fields(EllipseObstacle)), "why")
+"""Every key allowed in an obstacle entry: the obstacle's fields and the reason for it."""
+
+
+def _check_keys(entry: dict, allowed: tuple[str, ...], required: tuple[str, ...],
+                where: str) -> None:
+    if not isinstance(entry, dict):
+        raise ValueError(f"{where} must be a JSON object, got {entry!r}")
+    for key in entry:
+        if key not in allowed:
+            raise ValueError(f"{where}: unknown key {key!r}; allowed keys: {', '.join(allowed)}")
+    for key in required:
+        if key not in entry:
+            raise ValueError(f"{where}: missing key {key!r}")
+
+
+def _obstacle(entry: dict, where: str) -> EllipseObstacle:
+    required = tuple(f.name for f in fields(EllipseObstacle)
+                     if f.default is MISSING and f.default_factory is MISSING)
+    _check_keys(entry, OBSTACLE_KEYS, required, where)
+    return EllipseObstacle(**{k: v for k, v in entry.items() if k != "why"})
+
+
+def _scenario(name: str, entry: dict) -> ScenarioSpec:
+    where = f"scenario {name!r}"
+    _check_keys(entry, SCENARIO_KEYS, REQUIRED_SCENARIO_KEYS, where)
+    return ScenarioSpec(
+        name=name,
+        description=entry["description"],
+        v_refs=tuple(float(v) for v in entry["v_refs"]),
+        default_v_ref=float(entry["default_v_ref"]),
+        mus=tuple(float(mu) for mu in entry["mus"]),
+        start_s=float(entry["start_s"]),
+        obstacles=tuple(_obstacle(o, f"{where}, obstacle {i}")
+                        for i, o in enumerate(entry["obstacles"])),
+        paper_outcome=entry["paper_outcome"],
+        paper_outcome_by_mu=tuple((float(mu), text) for mu, text
+                                  in entry.get("paper_outcome_by_mu", {}).items()),
+        figures=tuple(entry.get("figures", ())),
+    )
+
+
+def load_scenarios(path: str | Path | Traversable) -> dict[str, ScenarioSpec]:
+    """The scenarios of a JSON file, by name in file order; keys starting with ``_`` are notes.
+
+    Raises:
+        ValueError: an entry has an unknown or missing key (naming scenario and key), or a
+            value that :class:`ScenarioSpec` or :class:`EllipseObstacle` rejects.
+    """
+    text = (Path(path) if isinstance(path, str) else path).read_text()
+    return {name: _scenario(name, entry) for name, entry in json.loads(text).items()
+            if not name.startswith("_")}
 
 
 @cache
 def scenarios() -> dict[str, ScenarioSpec]:
     """All shipped scenarios by name, read once from the package data."""
-    text = resources.files("ga_drive_env").joinpath("data/scenarios.json").read_text()
-    raw = json.loads(text)
-    return {
-        name: ScenarioSpec(
-            name=name,
-            description=entry["description"],
-            v_refs=tuple(entry["v_refs"]),
-            default_v_ref=entry["default_v_ref"],
-            mus=tuple(entry["mus"]),
-            start_s=entry["start_s"],
-            obstacles=tuple(_obstacle(o) for o in entry["obstacles"]),
-        )
-        for name, entry in raw.items()
-        if not name.startswith("_")
-    }
+    return load_scenarios(resources.files("ga_drive_env").joinpath("data/scenarios.json"))
 
 
-SCENARIO_NAMES = ("lap", "friction", "parked", "traffic")
+SCENARIO_NAMES: tuple[str, ...] = tuple(scenarios())
+"""The shipped scenarios' names, in the order of ``data/scenarios.json``."""
 
 
 def get_scenario(name: str) -> ScenarioSpec:

@@ -1,26 +1,23 @@
 """Per-episode metrics of the evaluation (CSV columns documented in the README).
 
+:data:`METRICS` is the one table of them: each :class:`Metric` names its column, unit,
+meaning, table format and computation, and the CSV header (:data:`METRIC_COLUMNS`), the
+summary tables and the results documents are derived from it, so a new metric is one entry.
 Every function takes plain arrays of one episode, so tests can feed hand-made trajectories.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.vehicle import derivatives
-from ga_drive_env.state import IX_OMEGA, IX_VX, IX_VY, IX_Y, NX
-
-METRIC_COLUMNS = (
-    "policy", "scenario", "track", "v_ref", "mu", "seed", "completed", "termination",
-    "lap_time_s", "mean_speed_mps", "rms_speed_error_mps", "max_abs_y_m", "time_beyond_bound_s",
-    "min_clearance_m", "collided", "rms_lat_accel_mps2", "rms_jerk_mps3", "max_steer_rate_radps",
-    "closed_loop_cost", "plan_time_mean_ms", "plan_time_p95_ms", "plan_time_max_ms",
-    "real_time_factor", "progress_m", "duration_s", "steps",
-)
-"""Stable CSV column order; the first 23 are the documented contract, more may follow."""
+from ga_drive_env.state import IX_OMEGA, IX_S, IX_VX, IX_VY, IX_Y, NX
 
 
 def body_accelerations(states: np.ndarray, inputs: np.ndarray, track, vehicle_kernel
@@ -79,11 +76,146 @@ def plan_time_stats(plan_times: np.ndarray, period: float) -> dict[str, float]:
     }
 
 
+@dataclass(frozen=True, eq=False)
+class EpisodeData:
+    """What the metrics of one episode are computed from (see :func:`episode_metrics`)."""
+
+    states: np.ndarray
+    """(T + 1, NX) plant states, from reset to the end."""
+    inputs: np.ndarray
+    """(T, NU) applied input rates [rad/s, N m/s]."""
+    clearances: np.ndarray
+    """(T + 1, K) accurate ego-obstacle gaps [m]."""
+    plan_times: np.ndarray
+    """(T,) policy compute time per step [s]."""
+    stage_costs: np.ndarray
+    """(T,) paper stage cost times dt of each step [-]."""
+    termination: str
+    """Why the episode ended."""
+    v_ref: float
+    """Reference speed [m/s]."""
+    dt: float
+    """Control period [s]."""
+    y_bounds: tuple[float, float]
+    """The planner's lateral bounds (b_yl, b_yh) [m]."""
+    track: object
+    """The track table (for the model's accelerations)."""
+    vehicle_kernel: object
+    """Plant vehicle kernel parameters."""
+
+    @property
+    def steps(self) -> int:
+        """Control steps T."""
+        return len(self.inputs)
+
+    @property
+    def duration(self) -> float:
+        """Episode time [s]."""
+        return self.steps * self.dt
+
+    @property
+    def completed(self) -> bool:
+        """The lap was driven."""
+        return self.termination == "lap_complete"
+
+    @property
+    def vx(self) -> np.ndarray:
+        """(T,) V_x after each step [m/s]."""
+        return self.states[1:, IX_VX]
+
+    @cached_property
+    def accelerations(self) -> np.ndarray:
+        """(T, 2) body-frame accelerations (:func:`body_accelerations`) [m/s^2]."""
+        return body_accelerations(self.states, self.inputs, self.track, self.vehicle_kernel)
+
+    @cached_property
+    def plan_time_summary(self) -> dict[str, float]:
+        """:func:`plan_time_stats` of the episode."""
+        return plan_time_stats(self.plan_times, self.dt)
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One column of the metrics: CSV, metrics.json and (if ``header``) the summary table."""
+
+    name: str
+    """Column name and metrics.json key; the suffix names the unit (``_s``, ``_mps``)."""
+    unit: str
+    """Unit, "-" for none."""
+    description: str
+    """What it measures, for readers of the CSV."""
+    fmt: str = "{}"
+    """Format of a table cell (``str.format``)."""
+    header: str | None = None
+    """Header in the summary table; None: not in it."""
+    compute: Callable[[EpisodeData], float | bool | str] | None = None
+    """The value from an episode's data; None: a column of the episode's configuration, set by
+    ``planners.evaluation.episode.run_episode`` from its ``EpisodeSpec``."""
+
+
+def _plan_time(key: str) -> Callable[[EpisodeData], float]:
+    return lambda e: e.plan_time_summary[key]
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("policy", "-", "policy name", header="policy"),
+    Metric("scenario", "-", "scenario name", header="scenario"),
+    Metric("track", "-", "track name or CSV path"),
+    Metric("v_ref", "m/s", "reference speed", "{:g}", "v_ref"),
+    Metric("mu", "-", "plant friction", "{:g}", "mu"),
+    Metric("seed", "-", "seed of env and policy", header="seed"),
+    Metric("completed", "-", "lap driven", header="done", compute=lambda e: e.completed),
+    Metric("termination", "-", "why the episode ended", header="end",
+           compute=lambda e: e.termination),
+    Metric("lap_time_s", "s", "time to complete the lap, NaN when not completed", "{:.1f}",
+           "lap [s]", lambda e: e.duration if e.completed else math.nan),
+    Metric("mean_speed_mps", "m/s", "mean V_x", "{:.2f}", "v mean",
+           lambda e: float(e.vx.mean()) if e.steps else math.nan),
+    Metric("rms_speed_error_mps", "m/s", "RMS of V_x - v_ref", "{:.2f}",
+           compute=lambda e: rms(e.vx - e.v_ref)),
+    Metric("max_abs_y_m", "m", "largest abs(y)", "{:.2f}", "max|y| [m]",
+           lambda e: float(np.abs(e.states[:, IX_Y]).max())),
+    Metric("time_beyond_bound_s", "s", "time outside the planner's lateral bounds", "{:.2f}",
+           "t>1.75 [s]", lambda e: time_beyond(e.states[1:, IX_Y], *e.y_bounds, e.dt)),
+    Metric("min_clearance_m", "m", "smallest exact gap to any obstacle, inf without obstacles",
+           "{:.2f}", "clear [m]",
+           lambda e: float(e.clearances.min()) if e.clearances.size else math.inf),
+    Metric("collided", "-", "a collision ended the episode",
+           compute=lambda e: e.termination == "collision"),
+    Metric("rms_lat_accel_mps2", "m/s^2", "RMS lateral acceleration", "{:.2f}", "a_y rms",
+           lambda e: rms(e.accelerations[:, 1])),
+    Metric("rms_jerk_mps3", "m/s^3", "RMS jerk norm", "{:.2f}",
+           compute=lambda e: rms_jerk(e.accelerations, e.dt)),
+    Metric("max_steer_rate_radps", "rad/s", "largest abs(d(delta)/dt) applied", "{:.2f}",
+           compute=lambda e: float(np.abs(e.inputs[:, 0]).max()) if e.steps else math.nan),
+    Metric("closed_loop_cost", "-", "sum of the paper's stage cost times dt, GA-MPC's weights",
+           "{:.1f}", "cost", lambda e: float(np.sum(e.stage_costs))),
+    Metric("plan_time_mean_ms", "ms", "mean policy compute time per step", "{:.2f}",
+           "plan [ms]", _plan_time("plan_time_mean_ms")),
+    Metric("plan_time_p95_ms", "ms", "95th percentile of the compute time per step", "{:.2f}",
+           compute=_plan_time("plan_time_p95_ms")),
+    Metric("plan_time_max_ms", "ms", "largest compute time per step", "{:.2f}",
+           compute=_plan_time("plan_time_max_ms")),
+    Metric("real_time_factor", "-", "mean compute time / control period (below 1: real time)",
+           "{:.3f}", compute=_plan_time("real_time_factor")),
+    Metric("progress_m", "m", "distance along the road", "{:.1f}",
+           compute=lambda e: float(e.states[-1, IX_S] - e.states[0, IX_S])),
+    Metric("duration_s", "s", "episode time", "{:.2f}", compute=lambda e: e.duration),
+    Metric("steps", "-", "control steps", compute=lambda e: e.steps),
+)
+"""Every metric column, in CSV order; the first 23 are the documented contract, more may
+follow (append new ones)."""
+
+METRIC_COLUMNS = tuple(m.name for m in METRICS)
+"""Stable CSV column order (the names of :data:`METRICS`)."""
+
+
 def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.ndarray,
                     plan_times: np.ndarray, stage_costs: np.ndarray, termination: str,
                     v_ref: float, dt: float, y_bounds: tuple[float, float], track,
-                    vehicle_kernel) -> dict[str, float | bool | str]:
-    """Metrics of one episode (the numeric columns of :data:`METRIC_COLUMNS`).
+                    vehicle_kernel, table: Sequence[Metric] = METRICS
+                    ) -> dict[str, float | bool | str]:
+    """Metrics of one episode: every computed column of ``table``, in its order.
 
     Args:
         states: (T + 1, NX) plant states, from reset to the end.
@@ -97,29 +229,10 @@ def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.nd
         y_bounds: the planner's lateral bounds (b_yl, b_yh) [m].
         track: the track table (for the model's accelerations).
         vehicle_kernel: plant vehicle kernel parameters.
+        table: the metrics to compute (default every one).
     """
-    steps = len(inputs)
-    vx = states[1:, IX_VX]
-    acc = body_accelerations(states, inputs, track, vehicle_kernel)
-    completed = termination == "lap_complete"
-    duration = steps * dt
-    min_clearance = float(clearances.min()) if clearances.size else math.inf
-    return {
-        "completed": completed,
-        "termination": termination,
-        "lap_time_s": duration if completed else math.nan,
-        "mean_speed_mps": float(vx.mean()) if steps else math.nan,
-        "rms_speed_error_mps": rms(vx - v_ref),
-        "max_abs_y_m": float(np.abs(states[:, IX_Y]).max()),
-        "time_beyond_bound_s": time_beyond(states[1:, IX_Y], *y_bounds, dt),
-        "min_clearance_m": min_clearance,
-        "collided": termination == "collision",
-        "rms_lat_accel_mps2": rms(acc[:, 1]),
-        "rms_jerk_mps3": rms_jerk(acc, dt),
-        "max_steer_rate_radps": float(np.abs(inputs[:, 0]).max()) if steps else math.nan,
-        "closed_loop_cost": float(np.sum(stage_costs)),
-        **plan_time_stats(plan_times, dt),
-        "progress_m": float(states[-1, 0] - states[0, 0]),
-        "duration_s": duration,
-        "steps": steps,
-    }
+    data = EpisodeData(states=states, inputs=inputs, clearances=clearances,
+                       plan_times=plan_times, stage_costs=stage_costs, termination=termination,
+                       v_ref=v_ref, dt=dt, y_bounds=y_bounds, track=track,
+                       vehicle_kernel=vehicle_kernel)
+    return {m.name: m.compute(data) for m in table if m.compute is not None}

@@ -9,19 +9,18 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 
+from ga_drive_env.scenarios import get_scenario
 from planners.evaluation.episode import EpisodeResult, EvalConfig
-from planners.evaluation.metrics import METRIC_COLUMNS
+from planners.evaluation.metrics import METRICS, Metric
 
-SUMMARY_COLUMNS = (
-    ("policy", "policy", "{}"), ("scenario", "scenario", "{}"), ("v_ref", "v_ref", "{:g}"),
-    ("mu", "mu", "{:g}"), ("seed", "seed", "{}"), ("completed", "done", "{}"),
-    ("termination", "end", "{}"), ("lap_time_s", "lap [s]", "{:.1f}"),
-    ("mean_speed_mps", "v mean", "{:.2f}"), ("max_abs_y_m", "max|y| [m]", "{:.2f}"),
-    ("time_beyond_bound_s", "t>1.75 [s]", "{:.2f}"),
-    ("min_clearance_m", "clear [m]", "{:.2f}"), ("rms_lat_accel_mps2", "a_y rms", "{:.2f}"),
-    ("closed_loop_cost", "cost", "{:.1f}"), ("plan_time_mean_ms", "plan [ms]", "{:.2f}"),
-)
-"""(metric key, column header, format) of the summary table."""
+
+def summary_columns(table: Sequence[Metric] = METRICS) -> tuple[tuple[str, str, str], ...]:
+    """(metric key, column header, format) of the metrics of ``table`` that have a header."""
+    return tuple((m.name, m.header, m.fmt) for m in table if m.header is not None)
+
+
+SUMMARY_COLUMNS = summary_columns()
+"""(metric key, column header, format) of the summary table, from :data:`METRICS`."""
 
 
 def _json_value(value):
@@ -52,8 +51,12 @@ def markdown_table(rows: Sequence[dict], columns=SUMMARY_COLUMNS) -> str:
     return "\n".join(lines)
 
 
-def write_metrics(results: Sequence[EpisodeResult], out_dir: Path) -> list[Path]:
-    """metrics.json (list of per-episode dicts, with per-obstacle clearances) and metrics.csv."""
+def write_metrics(results: Sequence[EpisodeResult], out_dir: Path,
+                  table: Sequence[Metric] = METRICS) -> list[Path]:
+    """metrics.json (list of per-episode dicts, with per-obstacle clearances) and metrics.csv.
+
+    The CSV has one column per metric of ``table``, in its order.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     for r in results:
@@ -66,7 +69,7 @@ def write_metrics(results: Sequence[EpisodeResult], out_dir: Path) -> list[Path]
     json_path.write_text(json.dumps(rows, indent=2))
     csv_path = out_dir / "metrics.csv"
     with csv_path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(METRIC_COLUMNS), extrasaction="ignore")
+        writer = csv.DictWriter(fh, fieldnames=[m.name for m in table], extrasaction="ignore")
         writer.writeheader()
         for r in results:
             writer.writerow(r.metrics)
@@ -107,20 +110,9 @@ def write_gif(frames: Sequence, path: Path, fps: float) -> Path:
     return path
 
 
-PAPER_OUTCOMES = {
-    ("lap", None): "completes, |y| < 1.75 m",
-    ("friction", 0.2): "loses stability",
-    ("friction", 0.3): "violates the road bounds",
-    ("friction", None): "completes within bounds",
-    ("parked", None): "passes, no collision, |y| within bounds",
-    ("traffic", None): "no collision with A, B, C",
-}
-"""What the paper reports per (scenario, plant mu) (sec:res); None: any other value."""
-
-
 def paper_outcome(scenario: str, mu: float) -> str:
-    """The paper's outcome for a scenario at a plant friction."""
-    return PAPER_OUTCOMES.get((scenario, round(mu, 3)), PAPER_OUTCOMES[(scenario, None)])
+    """The paper's outcome for a scenario at a plant friction (from the scenario data)."""
+    return get_scenario(scenario).paper_outcome_at(mu)
 
 
 def outcome_text(m: dict) -> str:

@@ -1,4 +1,6 @@
+import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -6,8 +8,11 @@ import pytest
 from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.state import IX_OMEGA, IX_S, IX_TAU, IX_VX, IX_Y, NX
 from ga_drive_env.vehicle import VehicleParams
+from planners.evaluation.episode import EpisodeSpec
 from planners.evaluation.metrics import (
     METRIC_COLUMNS,
+    METRICS,
+    Metric,
     body_accelerations,
     episode_metrics,
     plan_time_stats,
@@ -87,7 +92,8 @@ def test_episode_metrics_of_a_hand_made_trajectory():
     assert m["closed_loop_cost"] == pytest.approx(10.0)
     assert m["progress_m"] == pytest.approx(40.0)
     assert m["real_time_factor"] == pytest.approx(0.04)
-    assert set(m) <= set(METRIC_COLUMNS)
+    computed = [c.name for c in METRICS if c.compute is not None]
+    assert list(m) == computed  # every computed column, in table order
 
 
 def test_collision_is_not_completion():
@@ -98,3 +104,42 @@ def test_collision_is_not_completion():
                         v_ref=5.0, dt=0.05, y_bounds=(-1.75, 1.75), track=STRAIGHT,
                         vehicle_kernel=P.kernel())
     assert m["collided"] and not m["completed"] and math.isnan(m["lap_time_s"])
+
+
+def short_episode(**kwargs):
+    states = np.zeros((3, NX))
+    states[:, IX_VX] = [5.0, 6.0, 7.0]
+    return episode_metrics(states=states, inputs=np.zeros((2, 2)), clearances=np.ones((3, 1)),
+                           plan_times=np.zeros(2), stage_costs=np.zeros(2),
+                           termination="time_limit", v_ref=5.0, dt=0.05,
+                           y_bounds=(-1.75, 1.75), track=STRAIGHT, vehicle_kernel=P.kernel(),
+                           **kwargs)
+
+
+def test_every_column_has_a_unique_name_a_unit_a_meaning_and_a_working_format():
+    assert METRIC_COLUMNS == tuple(c.name for c in METRICS)
+    assert len(set(METRIC_COLUMNS)) == len(METRICS)
+    for c in METRICS:
+        assert c.unit and c.description, c.name
+        sample = {"-": 1, "s": 1.25}.get(c.unit, 1.25)
+        assert c.fmt.format(sample), c.name
+
+
+def test_configuration_columns_are_the_episode_spec_fields_run_episode_adds():
+    spec_fields = {f.name for f in dataclasses.fields(EpisodeSpec)}
+    config = [c.name for c in METRICS if c.compute is None]
+    assert config == ["policy", "scenario", "track", "v_ref", "mu", "seed"]
+    assert set(config) <= spec_fields
+
+
+def test_a_metric_added_to_the_table_is_computed():
+    final = Metric("final_speed_mps", "m/s", "V_x at the end", "{:.2f}", "v end",
+                   lambda e: float(e.states[-1, IX_VX]))
+    m = short_episode(table=(*METRICS, final))
+    assert m["final_speed_mps"] == pytest.approx(7.0)
+    assert "final_speed_mps" not in short_episode()
+
+
+def test_every_column_is_documented_in_the_readme():
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    assert [c for c in METRIC_COLUMNS if f"`{c}`" not in readme] == []

@@ -1,6 +1,20 @@
 """Markdown tables of the results: one cell per column, whatever the text holds."""
 
-from planners.evaluation.report import SUMMARY_COLUMNS, markdown_table, md_row, paper_outcome
+import csv
+import json
+from types import SimpleNamespace
+
+import numpy as np
+
+from planners.evaluation.metrics import METRIC_COLUMNS, METRICS, Metric
+from planners.evaluation.report import (
+    SUMMARY_COLUMNS,
+    markdown_table,
+    md_row,
+    paper_outcome,
+    summary_columns,
+    write_metrics,
+)
 
 
 def cells(line):
@@ -27,3 +41,43 @@ def test_summary_table_has_as_many_cells_as_columns():
     metrics.update(policy="ga-mpc", scenario="lap", completed=True, termination="lap_complete")
     header, rule, row = markdown_table([metrics]).splitlines()
     assert len(cells(header)) == len(cells(row)) == len(SUMMARY_COLUMNS) == rule.count("---")
+
+
+def result(metrics):
+    """What write_metrics reads of an EpisodeResult: metrics and one obstacle's clearances."""
+    return SimpleNamespace(metrics=metrics, clearances=np.array([[2.0], [0.5]]),
+                           obstacle_names=("car",))
+
+
+def csv_rows(path):
+    with path.open() as fh:
+        return list(csv.reader(fh))
+
+
+def test_csv_header_is_the_metric_table(tmp_path):
+    write_metrics([result({k: 1 for k in METRIC_COLUMNS})], tmp_path)
+    header, row = csv_rows(tmp_path / "metrics.csv")
+    assert tuple(header) == METRIC_COLUMNS == tuple(m.name for m in METRICS)
+    assert row == ["1"] * len(METRICS)
+    (saved,) = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["min_clearance_per_obstacle_m"] == {"car": 0.5}
+
+
+def test_a_metric_added_to_the_table_appears_in_csv_and_summary(tmp_path):
+    final = Metric("final_speed_mps", "m/s", "V_x at the end", "{:.2f}", "v end",
+                   lambda e: 0.0)
+    table = (*METRICS, final)
+    metrics = {k: 1.0 for k in METRIC_COLUMNS} | {"final_speed_mps": 7.126}
+    write_metrics([result(metrics)], tmp_path, table)
+    header, row = csv_rows(tmp_path / "metrics.csv")
+    assert header[-1] == "final_speed_mps" and row[-1] == "7.126"
+    top, _, line = markdown_table([metrics], summary_columns(table)).splitlines()
+    assert cells(top)[-1].strip() == "v end" and cells(line)[-1].strip() == "7.13"
+
+
+def test_summary_columns_are_the_documented_ones_in_table_order():
+    keys = [k for k, _, _ in SUMMARY_COLUMNS]
+    assert keys == [k for k in METRIC_COLUMNS if k in keys]
+    assert [h for _, h, _ in SUMMARY_COLUMNS] == [
+        "policy", "scenario", "v_ref", "mu", "seed", "done", "end", "lap [s]", "v mean",
+        "max|y| [m]", "t>1.75 [s]", "clear [m]", "a_y rms", "cost", "plan [ms]"]
