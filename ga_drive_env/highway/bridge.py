@@ -1,8 +1,10 @@
-"""Run our policies in highway-env (``racetrack-v0``): state, obstacle and action translation.
+"""Our policies in highway-env (``racetrack-v0``): the state, obstacle and action translation.
 
-:class:`HighwayBridge` wraps a highway-env env configured by :class:`BridgeConfig` and gives
-a policy what ``GaDrive/UrbanLap-v0`` would: a :class:`~ga_drive_env.info.StepInfo` and our
-observation, on the :class:`~ga_drive_env.tracks.track.Track` of highway-env's road
+:class:`BridgeConfig` says how a highway-env env is configured and driven; the functions here
+translate between its world and ours. :class:`ga_drive_env.highway.env.HighwayBridgeEnv` is
+the ``gymnasium.Env`` built on them: it gives a policy what ``GaDrive/UrbanLap-v0`` would, our
+observation and a :class:`~ga_drive_env.info.StepInfo`, on the
+:class:`~ga_drive_env.tracks.track.Track` of highway-env's road
 (:func:`ga_drive_env.highway.track.racetrack_track`). World positions and headings need no
 conversion (see :mod:`ga_drive_env.highway.track`, *Orientation*).
 
@@ -85,8 +87,9 @@ traffic and the 300 s ``duration``, is racetrack-v0's default):
   on the slant (``f -> g``) lane 1 sits 5.086 m from lane 0, not 5 m, so an 8.6 cm strip
   along the lane divider belongs to neither lane, and near joints the closest-lane pick can
   flip to the wrong side of the divider. A car straddling the divider there, on the
-  asphalt by any measure, is "off road" for highway-env. The bridge still records that flag
-  (:attr:`HighwayBridge.highway_on_road`) so the evaluation reports it.
+  asphalt by any measure, is "off road" for highway-env. The bridge env still records that
+  flag (:attr:`~ga_drive_env.highway.env.HighwayBridgeEnv.highway_on_road`) so the
+  evaluation reports it.
 """
 
 from __future__ import annotations
@@ -97,17 +100,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ga_drive_env.action import MODE_RATE, input_rates
 from ga_drive_env.checks import check_count, check_positive
-from ga_drive_env.config import EnvConfig
-from ga_drive_env.cost import CostWeights
-from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.chs import wrap_angle
-from ga_drive_env.kernels.cost import stage_cost
-from ga_drive_env.kernels.ellipse import ellipse_gap
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y, NO
-from ga_drive_env.kernels.vehicle import integrate
-from ga_drive_env.observation import build_observation, observation_size
 from ga_drive_env.state import IX_DELTA, IX_OMEGA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y, NX
 from ga_drive_env.tracks.track import Track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
@@ -167,6 +162,11 @@ class BridgeConfig:
     def dt(self) -> float:
         """Control period [s]."""
         return 1.0 / self.policy_frequency
+
+    @property
+    def action_mode(self) -> str:
+        """The bridge env's action mode: always ``"rate"`` (as ``UrbanLapEnv``'s default)."""
+        return "rate"
 
     def highway_config(self) -> dict:
         """Top-level keys for highway-env's ``config`` (each replaces the whole key)."""
@@ -306,165 +306,3 @@ def ego_state(track: Track, xy: np.ndarray, course: float, slip: float, speed: f
     x[IX_OMEGA], x[IX_DELTA], x[IX_TAU] = omega, delta, tau
     return x
 
-
-class HighwayBridge:
-    """A highway-env env seen through our ``(observation, StepInfo)`` and rate actions."""
-
-    def __init__(self, env, track: Track, config: BridgeConfig | None = None,
-                 vehicle: VehicleParams | None = None) -> None:
-        self.env = env
-        self.track = track
-        self.config = config or BridgeConfig()
-        self.vehicle = vehicle or highway_vehicle(self.config.ellipse)
-        self.dt = self.config.dt
-        self._obs_config = EnvConfig()
-        self._table = track.table()
-        self._cost = CostWeights().kernel(self.vehicle, (track.bound_low, track.bound_high))
-        self._u = np.zeros(2)
-        self._work = np.empty((5, NX))
-        self.highway_action = np.zeros(2, dtype=np.float32)
-        """The last action sent to highway-env, normalised ``[acceleration, steering]``."""
-        self.highway_on_road = True
-        """highway-env's own ``on_road`` flag of the ego after the last step."""
-        self.obstacle_names: tuple[str, ...] = ()
-        """Names of the obstacle rows, in order (set at reset)."""
-
-    # ------------------------------------------------------------------ episode
-    def reset(self, *, seed: int | None = None) -> tuple[np.ndarray, StepInfo]:
-        """Reset highway-env; the ego starts with delta = 0 and drag-balancing torque."""
-        self.env.reset(seed=seed)
-        ego = self._ego()
-        v = self.vehicle
-        self._delta = 0.0
-        self._tau = v.drag_torque(float(ego.speed))
-        self._steering = 0.0
-        self._omega = 0.0
-        self._slip = 0.0
-        self._s = None
-        self._start_s = None
-        self._u = np.zeros(2)
-        self._reward = 0.0
-        self.highway_action = np.zeros(2, dtype=np.float32)
-        self.highway_on_road = bool(ego.on_road)
-        self._others = self._other_vehicles()
-        self._axes = np.array([body_ellipse(o.LENGTH, o.WIDTH, self.config.ellipse)
-                               for o in self._others]).reshape(-1, 2)
-        self.obstacle_names = tuple(f"{type(o).__name__} {i}" for i, o in enumerate(self._others))
-        return self.observe()
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, bool, bool, StepInfo]:
-        """Apply one normalised rate action for one control period.
-
-        Returns:
-            ``(observation, terminated, truncated, info)``; ``info["termination"]`` is
-            ``"collision"`` (highway-env's ``crashed``), ``"off_road"`` (CoG beyond the road
-            edge, ``|y| > road_width / 2``) or ``"time_limit"`` (its ``duration``).
-        """
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,) or not np.isfinite(a).all():
-            raise ValueError(f"action must be finite with shape (2,), got {a!r}")
-        v = self.vehicle
-        ego = self._ego()
-        speed, heading = float(ego.speed), float(ego.heading)
-        input_rates(float(a[0]), float(a[1]), MODE_RATE, self._delta, self._tau, self.dt,
-                    v.kernel(), self._u)
-        if self.config.mapping == "emulate":
-            x = self._state
-            predicted = np.empty(NX)
-            integrate(x, self._u, PLANT_STEP, round(self.dt / PLANT_STEP), self._table,
-                      v.kernel(), predicted, self._work)
-            if not np.isfinite(predicted).all():  # never feed highway-env NaN: hold course
-                predicted[:] = x
-            slip = math.atan2(predicted[IX_VY], predicted[IX_VX])
-            turn = predicted[IX_PSI] + slip - heading
-            steering = course_steering(turn, speed, self.dt)
-            accel = (math.hypot(predicted[IX_VX], predicted[IX_VY]) - speed) / self.dt
-            delta, tau = predicted[IX_DELTA], predicted[IX_TAU]
-            self._slip, self._omega = slip, predicted[IX_OMEGA]
-        else:
-            delta = min(max(self._delta + self._u[0] * self.dt, -v.delta_max), v.delta_max)
-            tau = min(max(self._tau + self._u[1] * self.dt, v.tau_min), v.tau_max)
-            mean_delta = 0.5 * (self._delta + delta)
-            steering = (curvature_steering(mean_delta, v) if self.config.mapping == "curvature"
-                        else mean_delta)
-            accel = drive_acceleration(0.5 * (self._tau + tau), speed, v)
-        steering = min(max(steering, -STEERING_RANGE), STEERING_RANGE)
-        accel = min(max(accel, -speed / self.dt, -ACCELERATION_RANGE), ACCELERATION_RANGE)
-        self.highway_action = np.array([accel / ACCELERATION_RANGE, steering / STEERING_RANGE],
-                                       dtype=np.float32)  # the dtype of highway-env's Box
-        _, reward, _, truncated, _ = self.env.step(self.highway_action)
-        ego = self._ego()
-        self.highway_on_road = bool(ego.on_road)
-        steering = float(ego.action["steering"])  # as applied (their mapping runs in float32)
-        self._delta, self._tau, self._steering = float(delta), float(tau), steering
-        if self.config.mapping != "emulate":
-            self._slip = kinematic_slip(steering)
-            self._omega = (float(ego.heading) - heading) / self.dt
-        self._reward = float(reward)
-        obs, info = self.observe()
-        reason = None
-        if ego.crashed:
-            reason = "collision"
-        elif abs(info["state"][IX_Y]) > 0.5 * self.track.road_width:
-            reason = "off_road"
-        elif truncated:
-            reason = "time_limit"
-        info["termination"] = reason
-        return obs, reason in ("collision", "off_road"), reason == "time_limit", info
-
-    # ------------------------------------------------------------------ translation
-    def _ego(self):
-        return self.env.unwrapped.vehicle
-
-    def _other_vehicles(self) -> list:
-        road = self.env.unwrapped.road
-        ego = self._ego()
-        return ([o for o in road.vehicles if o is not ego]
-                + [o for o in road.objects if getattr(o, "collidable", True)])
-
-    def obstacles(self) -> np.ndarray:
-        """(K, NO) rows of the other vehicles now (see the module docstring)."""
-        others = self._others
-        xy = np.array([o.position for o in others], dtype=np.float64).reshape(-1, 2)
-        headings = np.array([o.heading for o in others], dtype=np.float64)
-        course = headings + np.array([kinematic_slip(getattr(o, "action", {}).get("steering", 0.0))
-                                      for o in others])
-        speeds = np.array([o.speed for o in others], dtype=np.float64)
-        velocities = speeds[:, None] * np.column_stack((np.cos(course), np.sin(course)))
-        return obstacle_rows(self.track, xy, headings, velocities, self._axes)
-
-    def clearances(self) -> np.ndarray:
-        """(K,) accurate world-frame gaps [m] between the ego's and the others' ellipses."""
-        ego = self._ego()
-        a, b = self.vehicle.semi_axes
-        return np.array([ellipse_gap(float(ego.position[0]), float(ego.position[1]),
-                                     float(ego.heading), a, b, float(o.position[0]),
-                                     float(o.position[1]), float(o.heading), oa, ob)
-                         for o, (oa, ob) in zip(self._others, self._axes, strict=True)])
-
-    def observe(self) -> tuple[np.ndarray, StepInfo]:
-        """Our observation and ``info`` of the scene as it is now (termination None)."""
-        ego = self._ego()
-        course = float(ego.heading) + kinematic_slip(self._steering)
-        x = ego_state(self.track, ego.position, course, self._slip, float(ego.speed),
-                      self._omega, self._delta, self._tau, self._s)
-        self._state = x.copy()
-        self._s = float(x[IX_S])
-        if self._start_s is None:
-            self._start_s = self._s
-        obstacles = self.obstacles()
-        gaps = self.clearances()
-        cfg = self._obs_config
-        obs = np.zeros(observation_size(cfg.n_preview, cfg.n_obstacles_observed),
-                       dtype=np.float32)
-        build_observation(x, self.config.v_ref, obstacles, self._table, self.vehicle.kernel(),
-                          0.5 * self.track.road_width, cfg.preview_spacing, cfg.n_preview,
-                          cfg.n_obstacles_observed, cfg.obstacle_range, obs)
-        info = StepInfo(
-            state=x, obstacles=obstacles, v_ref=self.config.v_ref,
-            time=float(self.env.unwrapped.time), progress=self._s - self._start_s,
-            min_clearance=float(gaps.min()) if gaps.size else math.inf, clearances=gaps,
-            input=self._u.copy(),
-            stage_cost=stage_cost(x, self._u, self.config.v_ref, gaps, self._cost, self.dt),
-            termination=None, reward_terms={"highway_reward": self._reward})
-        return obs, info

@@ -10,10 +10,10 @@ turns the samples into a :class:`~ga_drive_env.tracks.track.Track` (arc-length `
 (lane 0 moved half a lane to the left, the line between its two lanes) the arcs overrun the
 next piece by 1-4 degrees, so consecutive pieces overlap by up to 1.20 m along the road and
 are offset by up to 0.22 m across it, with heading kinks of up to 4 degrees; lane 1 even
-leaves a 2.6 m hole between ``g->h`` and ``h->i`` (SPEC §10). The fit bridges every joint
-the same way: samples within ``drop`` metres of a joint (3 m, on both sides) are left out,
-so the least-squares CHS (4 m knots) passes smoothly from one piece to the next instead of
-following the kink. Away from the joints the fit is within 1.1 cm of the pieces; at the
+leaves a 2.6 m hole between ``g->h`` and ``h->i`` (docs/design.md §14.1). The fit bridges
+every joint the same way: samples within ``drop`` metres of a joint (3 m, on both sides) are
+left out, so the least-squares CHS (4 m knots) passes smoothly from one piece to the next
+instead of following the kink. Away from the joints the fit is within 1.1 cm of the pieces; at the
 joints it deviates from them by up to 15 cm, less than each joint's own mismatch
 (:func:`fit_deviation` measures both).
 
@@ -50,7 +50,7 @@ DEFAULT_DROP = 3.0
 DEFAULT_SPACING = 0.05
 """Distance between samples along each piece [m]."""
 DEFAULT_DS = 4.0
-"""Knot spacing of the fitted CHS [m] (SPEC §2)."""
+"""Knot spacing of the fitted CHS [m] (docs/design.md §2.2)."""
 RACETRACK_BOUND_MARGIN = 1.0
 """Planner bounds sit this far inside the road edges: half the width of highway-env's 2 m
 car, so its body stays on the road while the CoG respects the bound [m]."""

@@ -17,6 +17,8 @@ import gymnasium as gym
 import numpy as np
 
 from ga_drive_env import ENV_ID
+from ga_drive_env.highway.bridge import ENV_PREFIX
+from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.scenarios import get_scenario
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
@@ -82,10 +84,11 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
     """Drive one episode; the policy sees only (observation, info).
 
     Args:
-        env: a ``GaDrive/UrbanLap-v0`` env (wrapped or not).
+        env: a ``GaDrive/UrbanLap-v0`` env or a
+            :class:`~ga_drive_env.highway.env.HighwayBridgeEnv` (wrapped or not).
         policy: any :class:`planners.base.Policy`.
         seed: seeds both the env and the policy.
-        spec: recorded in the result (filled from the env when None).
+        spec: recorded in the result (filled from the env when None, :func:`default_spec`).
         record_plans: keep the planned horizon of every step (for figures).
         frames: when given, rendered rgb frames are appended every ``frame_every`` steps
             (the env must have ``render_mode="rgb_array"``).
@@ -95,6 +98,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
     obs, info = env.reset(seed=seed)
     policy.reset(seed=seed)
     shows_plan = isinstance(policy, SupportsPlan)
+    draws_plan = hasattr(base, "show_plan")
     states, obstacles, clearances = [info["state"]], [info["obstacles"]], [info["clearances"]]
     inputs, plan_times, stage_costs, plans = [], [], [], []
     while True:
@@ -110,15 +114,15 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         inputs.append(info["input"])
         stage_costs.append(info["stage_cost"])
         if frames is not None and len(inputs) % frame_every == 0:
-            base.show_plan(None if plan is None else plan.states)
+            if draws_plan:
+                base.show_plan(None if plan is None else plan.states)
             frames.append(env.render())
         if terminated or truncated:
             break
     states = np.asarray(states)
     inputs = np.asarray(inputs)
     clearances = np.asarray(clearances)
-    spec = spec or EpisodeSpec(policy=type(policy).__name__, scenario=base.scenario.name,
-                               v_ref=base.v_ref, mu=base.mu, seed=seed)
+    spec = spec or default_spec(env, type(policy).__name__, seed)
     metrics = episode_metrics(
         states=states, inputs=inputs, clearances=clearances, plan_times=np.asarray(plan_times),
         stage_costs=np.asarray(stage_costs), termination=info["termination"],
@@ -130,8 +134,26 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         spec=spec, t=np.arange(len(states)) * base.dt, states=states, inputs=inputs,
         obstacles=np.asarray(obstacles), clearances=clearances,
         plan_times=np.asarray(plan_times), stage_costs=np.asarray(stage_costs), plans=plans,
-        termination=info["termination"], metrics=metrics,
-        obstacle_names=tuple(o.name for o in base.scenario.obstacles))
+        termination=info["termination"], metrics=metrics, obstacle_names=obstacle_names(env))
+
+
+def default_spec(env: gym.Env, policy: str, seed: int) -> EpisodeSpec:
+    """The spec of an episode of ``env`` run without one (highway-env: its id, mu NaN)."""
+    base = env.unwrapped
+    if isinstance(base, HighwayBridgeEnv):
+        cfg = base.config
+        return EpisodeSpec(policy=policy, scenario=cfg.env_id, v_ref=cfg.v_ref, mu=math.nan,
+                           seed=seed, track=f"{ENV_PREFIX}{cfg.env_id}", time_limit=cfg.duration)
+    return EpisodeSpec(policy=policy, scenario=base.scenario.name, v_ref=base.v_ref,
+                       mu=base.mu, seed=seed)
+
+
+def obstacle_names(env: gym.Env) -> tuple[str, ...]:
+    """Names of ``env``'s obstacles in the column order of ``info["obstacles"]``."""
+    base = env.unwrapped
+    if isinstance(base, HighwayBridgeEnv):
+        return base.obstacle_names
+    return tuple(o.name for o in base.scenario.obstacles)
 
 
 def run_spec(spec: EpisodeSpec, record_plans: bool = True) -> EpisodeResult:
@@ -144,14 +166,11 @@ def run_spec(spec: EpisodeSpec, record_plans: bool = True) -> EpisodeResult:
         env.close()
 
 
-SCENARIO_CHOICES = ("lap", "friction", "parked", "traffic")
-
-
 @dataclass(frozen=True)
 class EvalConfig:
     """An evaluation: the cross product of policies, scenarios, speeds, frictions and seeds.
 
-    ``v_refs`` / ``mus`` of None mean each scenario's paper values (SPEC §6).
+    ``v_refs`` / ``mus`` of None mean each scenario's paper values (docs/design.md §6).
     """
 
     policies: tuple[str, ...] = ("ga-mpc",)

@@ -1,13 +1,14 @@
 """Our policies on highway-env's racetrack: episodes, seed sweeps, tables and the top view.
 
-:func:`run_highway_episode` is :func:`planners.evaluation.episode.run_episode` for a
-:class:`~ga_drive_env.highway.bridge.HighwayBridge`: the same loop, the same
+An episode is :func:`planners.evaluation.episode.run_episode` on a
+:class:`~ga_drive_env.highway.env.HighwayBridgeEnv`: the same loop, the same
 :class:`~planners.evaluation.episode.EpisodeResult` and the same
-:func:`planners.evaluation.metrics.episode_metrics`,
-plus four columns of its own (``HIGHWAY_COLUMNS``). An episode is *completed* when it runs
+:func:`planners.evaluation.metrics.episode_metrics`, plus four columns of its own
+(``HIGHWAY_COLUMNS``, :func:`highway_metrics`). An episode is *completed* when it runs
 highway-env's whole ``duration`` (300 s on racetrack-v0) without a collision or leaving the
 road. Collisions are highway-env's (rectangles, ``crashed``); clearances are our accurate
-ellipse gaps with the 5 m x 2 m cars' inscribed ellipses; the body accelerations in the
+gaps between the ellipses standing for the 5 m x 2 m cars (``BridgeConfig.ellipse``,
+circumscribed by default); the body accelerations in the
 metrics are our model's at the translated states (highway-env's kinematic car has none of
 its own to report).
 """
@@ -15,7 +16,6 @@ its own to report).
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,19 +27,16 @@ from ga_drive_env.highway.bridge import (
     HIGHWAY_LENGTH,
     HIGHWAY_WIDTH,
     BridgeConfig,
-    HighwayBridge,
     body_ellipse,
-    make_highway_env,
 )
+from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.highway.track import racetrack_track
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
 from ga_drive_env.render import ellipse_outline
 from ga_drive_env.state import IX_PSI, IX_S, IX_Y
 from ga_drive_env.tracks.track import Track
-from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
-from planners.evaluation.episode import EpisodeResult, EpisodeSpec
-from planners.evaluation.metrics import episode_metrics
+from planners.evaluation.episode import EpisodeResult, EpisodeSpec, run_episode
 from planners.evaluation.pool import run_jobs
 from planners.evaluation.report import markdown_table
 from planners.registry import make_policy, validate_policy_name
@@ -99,69 +96,29 @@ class HighwayEvalConfig:
                 for p in self.policies for s in self.seeds]
 
 
-def run_highway_episode(bridge: HighwayBridge, policy: Policy, seed: int, *,
-                        spec: EpisodeSpec | None = None, record_plans: bool = True
-                        ) -> EpisodeResult:
-    """Drive one highway-env episode with one of our policies (it sees only obs and info)."""
-    obs, info = bridge.reset(seed=seed)
-    policy.reset(seed=seed)
-    shows_plan = isinstance(policy, SupportsPlan)
-    states, obstacles, clearances = [info["state"]], [info["obstacles"]], [info["clearances"]]
-    inputs, plan_times, env_times, stage_costs, plans = [], [], [], [], []
-    off_lane = 0
-    while True:
-        start = time.perf_counter()
-        action = policy.act(obs, info)
-        plan_times.append(time.perf_counter() - start)
-        plan = policy.last_plan if shows_plan else None
-        plans.append(plan.states if (plan is not None and record_plans) else None)
-        start = time.perf_counter()
-        obs, terminated, truncated, info = bridge.step(action)
-        env_times.append(time.perf_counter() - start)
-        off_lane += not bridge.highway_on_road
-        states.append(info["state"])
-        obstacles.append(info["obstacles"])
-        clearances.append(info["clearances"])
-        inputs.append(info["input"])
-        stage_costs.append(info["stage_cost"])
-        if terminated or truncated:
-            break
-    track, cfg = bridge.track, bridge.config
-    spec = spec or EpisodeSpec(policy=type(policy).__name__, scenario=cfg.env_id,
-                               v_ref=cfg.v_ref, mu=math.nan, seed=seed,
-                               track=f"{ENV_PREFIX}{cfg.env_id}", time_limit=cfg.duration)
-    states, inputs = np.asarray(states), np.asarray(inputs)
-    clearances = np.asarray(clearances).reshape(len(states), -1)
-    metrics = episode_metrics(
-        states=states, inputs=inputs, clearances=clearances, plan_times=np.asarray(plan_times),
-        stage_costs=np.asarray(stage_costs), termination=info["termination"], v_ref=cfg.v_ref,
-        dt=cfg.dt, y_bounds=(track.bound_low, track.bound_high), track=track.table(),
-        vehicle_kernel=bridge.vehicle.kernel())
-    metrics.update(completed=info["termination"] == "time_limit",
-                   off_road=info["termination"] == "off_road",
-                   highway_off_road_steps=int(off_lane),
-                   highway_step_ms=float(np.mean(env_times) * 1e3),
-                   laps=metrics["progress_m"] / track.length)
-    metrics = {"policy": spec.policy, "scenario": spec.scenario, "track": spec.track,
-               "v_ref": spec.v_ref, "mu": spec.mu, "seed": spec.seed, **metrics}
-    return EpisodeResult(
-        spec=spec, t=np.arange(len(states)) * cfg.dt, states=states, inputs=inputs,
-        obstacles=np.asarray(obstacles).reshape(len(states), -1, 7), clearances=clearances,
-        plan_times=np.asarray(plan_times), stage_costs=np.asarray(stage_costs), plans=plans,
-        termination=info["termination"], metrics=metrics, obstacle_names=bridge.obstacle_names)
+def highway_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
+    """``completed``, ``off_road`` and ``HIGHWAY_COLUMNS`` of an episode just run on ``env``."""
+    steps = len(result.inputs)
+    return {"completed": result.termination == "time_limit",
+            "off_road": result.termination == "off_road",
+            "highway_off_road_steps": int(env.highway_off_road_steps),
+            "highway_step_ms": env.step_seconds / steps * 1e3 if steps else math.nan,
+            "laps": result.metrics["progress_m"] / env.track.length}
 
 
 def run_highway_spec(spec: EpisodeSpec, bridge_config: BridgeConfig,
                      record_plans: bool = True) -> EpisodeResult:
-    """Build highway-env, bridge and policy for ``spec`` from scratch and run it (pool task)."""
-    track = racetrack_track(bridge_config.env_id)
-    env = make_highway_env(bridge_config)
-    bridge = HighwayBridge(env, track, bridge_config)
-    policy = make_policy(spec.policy, PolicyContext(track=track, vehicle=bridge.vehicle,
-                                                    dt=bridge.dt, action_mode="rate"))
+    """Build the bridge env and the policy for ``spec`` from scratch and run it (pool task).
+
+    The episode is :func:`planners.evaluation.episode.run_episode`'s; :func:`highway_metrics`
+    then adds the highway columns to its metrics.
+    """
+    env = HighwayBridgeEnv(bridge_config)
+    policy = make_policy(spec.policy, PolicyContext.from_env(env))
     try:
-        return run_highway_episode(bridge, policy, spec.seed, spec=spec,
-                                   record_plans=record_plans)
+        result = run_episode(env, policy, spec.seed, spec=spec, record_plans=record_plans)
+        result.metrics.update(highway_metrics(result, env))
+        return result
     finally:
         env.close()
 

@@ -19,14 +19,11 @@ import pytest
 
 pytest.importorskip("highway_env")
 
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
 from ga_drive_env import ENV_ID  # noqa: E402
-from ga_drive_env.highway.bridge import (  # noqa: E402
-    BridgeConfig,
-    HighwayBridge,
-    ego_state,
-    highway_vehicle,
-    make_highway_env,
-)
+from ga_drive_env.highway.bridge import BridgeConfig, ego_state, highway_vehicle  # noqa: E402
+from ga_drive_env.highway.env import HighwayBridgeEnv  # noqa: E402
 from ga_drive_env.highway.track import (  # noqa: E402
     fit_deviation,
     loop_nodes,
@@ -34,6 +31,8 @@ from ga_drive_env.highway.track import (  # noqa: E402
     racetrack_track,
     road_network,
 )
+from ga_drive_env.info import TERMINATION_REASONS, TRUNCATION_REASONS  # noqa: E402
+from ga_drive_env.kernels.step import STATUS_NAMES  # noqa: E402
 from ga_drive_env.kernels.vehicle import integrate  # noqa: E402
 from ga_drive_env.observation import observation_size  # noqa: E402
 from ga_drive_env.state import (  # noqa: E402
@@ -47,6 +46,7 @@ from ga_drive_env.state import (  # noqa: E402
     IX_Y,
 )
 from planners.context import PolicyContext  # noqa: E402
+from planners.evaluation.episode import run_episode  # noqa: E402
 from planners.registry import make_policy  # noqa: E402
 
 S_AT_B = 55.0
@@ -60,8 +60,8 @@ def track():
 
 @pytest.fixture()
 def bridge(track):
-    env = make_highway_env(BridgeConfig())
-    yield HighwayBridge(env, track)
+    env = HighwayBridgeEnv(track=track)
+    yield env
     env.close()
 
 
@@ -143,8 +143,8 @@ def test_our_env_runs_on_the_racetrack_track(track):
 
 def test_state_and_obstacles_on_a_hand_placed_scene(bridge):
     bridge.reset(seed=0)
-    ego = bridge.env.unwrapped.vehicle
-    other = next(v for v in bridge.env.unwrapped.road.vehicles if v is not ego)
+    ego = bridge.highway_env.unwrapped.vehicle
+    other = next(v for v in bridge.highway_env.unwrapped.road.vehicles if v is not ego)
     ego.position, ego.heading, ego.speed = np.array([60.0, 4.0]), 0.1, 8.0
     phase = math.pi / 4.0  # on b->c, lane 0 (radius 20, the inner lane), 45 deg into the arc
     other.position = np.array([100.0 + 20.0 * math.cos(phase), -20.0 + 20.0 * math.sin(phase)])
@@ -170,8 +170,8 @@ def test_state_and_obstacles_on_a_hand_placed_scene(bridge):
 
 def test_clearance_of_two_cars_in_line(bridge):
     bridge.reset(seed=0)
-    ego = bridge.env.unwrapped.vehicle
-    other = next(v for v in bridge.env.unwrapped.road.vehicles if v is not ego)
+    ego = bridge.highway_env.unwrapped.vehicle
+    other = next(v for v in bridge.highway_env.unwrapped.road.vehicles if v is not ego)
     ego.position, ego.heading = np.array([60.0, 2.5]), 0.0
     other.position, other.heading = np.array([70.0, 2.5]), 0.0
     _, info = bridge.observe()
@@ -200,13 +200,12 @@ def _kinematic_steering(kappa: float) -> float:
 
 
 def test_curvature_mapping(track):
-    env = make_highway_env(BridgeConfig(mapping="curvature"))
-    bridge = HighwayBridge(env, track, BridgeConfig(mapping="curvature"))
+    bridge = HighwayBridgeEnv(BridgeConfig(mapping="curvature"), track=track)
     bridge.reset(seed=0)
-    ego = bridge.env.unwrapped.vehicle
+    ego = bridge.highway_env.unwrapped.vehicle
     v0 = float(ego.speed)
     tau0 = 0.38 * v0**2 * 0.3 / 2.0
-    _, terminated, _, info = bridge.step(np.array([0.5, 0.4]))  # 0.5 rad/s, 2000 N m/s
+    _, _, terminated, _, info = bridge.step(np.array([0.5, 0.4]))  # 0.5 rad/s, 2000 N m/s
     assert not terminated
     delta_mean, tau_mean = 0.5 * 0.025, tau0 + 50.0
     accel = (2.0 * tau_mean / 0.3 - 0.38 * v0**2) / 1200.0
@@ -222,17 +221,17 @@ def test_curvature_mapping(track):
     assert x[IX_OMEGA] == pytest.approx(v0 * kappa, rel=1e-6)  # same yaw rate as our car
     assert x[IX_VY] == pytest.approx(ego.speed * math.sin(math.atan(0.5 * math.tan(steering))))
     assert info["input"] == pytest.approx([0.5, 2000.0])
-    env.close()
+    bridge.close()
 
 
 def test_emulate_mapping_meets_our_model_prediction(bridge):
     _, info = bridge.reset(seed=0)
     x0 = info["state"].copy()
-    _, _, _, info = bridge.step(np.array([0.8, -0.5]))  # 0.8 rad/s, -2500 N m/s
+    _, _, _, _, info = bridge.step(np.array([0.8, -0.5]))  # 0.8 rad/s, -2500 N m/s
     predicted = np.empty(8)
     integrate(x0, np.array([0.8, -2500.0]), 0.01, 5, bridge.track.table(),
-              bridge.vehicle.kernel(), predicted, np.empty((5, 8)))
-    ego = bridge.env.unwrapped.vehicle
+              bridge.nominal_vehicle.kernel(), predicted, np.empty((5, 8)))
+    ego = bridge.highway_env.unwrapped.vehicle
     course = ego.heading + math.atan(0.5 * math.tan(ego.action["steering"]))
     # highway-env's action is float32: 1e-7 of the steering range
     assert course == pytest.approx(predicted[IX_PSI] + math.atan2(predicted[IX_VY],
@@ -246,12 +245,12 @@ def test_emulate_mapping_meets_our_model_prediction(bridge):
 
 
 def test_direct_mapping_and_config_checks(track):
-    env = make_highway_env(BridgeConfig(mapping="direct"))
-    bridge = HighwayBridge(env, track, BridgeConfig(mapping="direct"))
+    bridge = HighwayBridgeEnv(BridgeConfig(mapping="direct"), track=track)
     bridge.reset(seed=0)
     bridge.step(np.array([1.0, 0.0]))
-    assert env.unwrapped.vehicle.action["steering"] == pytest.approx(0.025, abs=1e-6)
-    env.close()
+    assert bridge.highway_env.unwrapped.vehicle.action["steering"] == pytest.approx(0.025,
+                                                                                    abs=1e-6)
+    bridge.close()
     with pytest.raises(ValueError, match="multiple"):
         BridgeConfig(simulation_frequency=15)
     with pytest.raises(ValueError, match="mapping"):
@@ -263,15 +262,105 @@ def test_direct_mapping_and_config_checks(track):
 
 
 def test_pure_pursuit_drives_the_racetrack(bridge, track):
-    policy = make_policy("pure-pursuit", PolicyContext(track=track, vehicle=bridge.vehicle))
+    policy = make_policy("pure-pursuit", PolicyContext.from_env(bridge))
     obs, info = bridge.reset(seed=3)
     policy.reset(seed=3)
     for _ in range(40):
-        obs, terminated, truncated, info = bridge.step(policy.act(obs, info))
+        obs, _, terminated, truncated, info = bridge.step(policy.act(obs, info))
         assert not (terminated or truncated)
         assert np.isfinite(info["state"]).all() and np.isfinite(obs).all()
     assert info["progress"] == pytest.approx(info["time"] * info["state"][IX_VX], rel=0.2)
     assert info["time"] == pytest.approx(2.0)
+
+
+# --- the gymnasium.Env and the one episode loop -------------------------------------------
+
+
+def test_bridge_env_passes_gymnasium_env_checker(bridge):
+    check_env(bridge, skip_render_check=True)
+    assert bridge.action_space.shape == (2,) and bridge.action_space.dtype == np.float32
+    obs, info = bridge.reset(seed=1)
+    assert bridge.observation_space.contains(obs)
+    assert info["termination"] is None
+
+
+def test_policy_context_from_bridge_env(bridge, track):
+    context = PolicyContext.from_env(bridge)
+    assert context.track is track
+    assert context.vehicle == highway_vehicle()
+    assert context.dt == 0.05
+    assert context.action_mode == "rate"
+
+
+def test_run_episode_drives_the_bridge_env(track):
+    env = HighwayBridgeEnv(BridgeConfig(duration=1.0), track=track)
+    policy = make_policy("pure-pursuit", PolicyContext.from_env(env))
+    result = run_episode(env, policy, seed=2)
+    # the same episode by hand: the loop records what the env returns, step by step
+    obs, info = env.reset(seed=2)
+    policy.reset(seed=2)
+    states, stage_costs = [info["state"]], []
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+        states.append(info["state"])
+        stage_costs.append(info["stage_cost"])
+        if terminated or truncated:
+            break
+    env.close()
+    assert result.termination == "time_limit" == info["termination"]
+    assert np.array_equal(result.states, np.array(states))
+    assert np.array_equal(result.stage_costs, np.array(stage_costs))
+    assert result.states.shape == (21, 8)  # 1 s at 20 Hz, plus the reset state
+    assert result.t[-1] == pytest.approx(1.0)
+    assert result.obstacles.shape == (21, 1, 7) and result.clearances.shape == (21, 1)
+    assert result.obstacle_names == ("IDMVehicle 0",)
+    spec = result.spec
+    assert (spec.scenario, spec.track, spec.v_ref, spec.time_limit) == (
+        "racetrack-v0", "highway:racetrack-v0", 10.0, 1.0)
+    assert math.isnan(spec.mu)
+    assert result.metrics["steps"] == 20
+
+
+def _place_off_road(ego, other):
+    ego.position = np.array([60.0, 8.5])  # s = 15 m, y = 6 m: beyond the 5 m half width
+
+
+def _place_on_the_other_car(ego, other):
+    other.position = ego.position.copy()
+
+
+def _turn_around(ego, other):
+    ego.heading = ego.heading + math.pi
+
+
+@pytest.mark.parametrize(("place", "reason"), [(_place_off_road, "off_road"),
+                                               (_place_on_the_other_car, "collision"),
+                                               (_turn_around, "loss_of_control")])
+def test_terminations_are_urban_laps(bridge, place, reason):
+    assert STATUS_NAMES[1:] == TERMINATION_REASONS  # UrbanLapEnv's reasons, in its order
+    bridge.reset(seed=0)
+    ego = bridge.highway_env.unwrapped.vehicle
+    place(ego, next(v for v in bridge.highway_env.unwrapped.road.vehicles if v is not ego))
+    bridge.observe()
+    _, _, terminated, truncated, info = bridge.step(np.zeros(2))
+    assert info["termination"] == reason
+    assert (terminated, truncated) == (True, False)
+
+
+def test_time_limit_truncates(track):
+    env = HighwayBridgeEnv(BridgeConfig(duration=0.5), track=track)
+    env.reset(seed=0)
+    ends = []
+    for _ in range(20):
+        _, _, terminated, truncated, info = env.step(np.zeros(2))
+        ends.append((terminated, truncated, info["termination"]))
+        if terminated or truncated:
+            break
+    env.close()
+    # highway-env's clock adds 0.05 s per step: 10 of them make 0.49999999999999994 s
+    assert ends == [(False, False, None)] * 10 + [(False, True, "time_limit")]
+    assert info["time"] >= 0.5
+    assert "time_limit" in TRUNCATION_REASONS
 
 
 def test_evaluate_script_on_highway(tmp_path):
