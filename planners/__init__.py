@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from planners.base import Plan, Policy, SupportsPlan
 from planners.context import PolicyContext
-from planners.registry import make_policy, policy_names
+from planners.registry import PolicySpec, make_policy, parse_policy_spec, policy_names
 
-__all__ = ["Plan", "Policy", "PolicyContext", "SupportsPlan", "make_policy", "policy_names"]
+__all__ = ["Plan", "Policy", "PolicyContext", "PolicySpec", "SupportsPlan", "make_policy",
+           "parse_policy_spec", "policy_names"]

@@ -9,9 +9,10 @@ applied input is the best candidate's ``b`` (eq:GA_prob9 at i = 0), converted to
 action.
 
 The shell reads ``info["state"]``, ``info["obstacles"]`` and ``info["v_ref"]`` only, never the
-plant's friction. It validates them, calls the kernel, then checks finiteness and clips; a
-non-finite result falls back to the previous plan shifted by the control period, or zero
-rates, and is counted in ``stats["n_fallbacks"]``.
+plant's friction. It validates them, calls the kernel, then checks the plan's finiteness: a
+non-finite plan falls back to the previous plan shifted by the control period, or zero rates,
+and is counted in ``stats["n_fallbacks"]``. The action then passes the shared
+:class:`planners.guard.ActionGuard` (shape, finiteness, [-1, 1]).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from ga_drive_env.info import StepInfo
 from ga_drive_env.state import NU, NX
 from planners.base import Plan
 from planners.context import PolicyContext, parse_info
+from planners.guard import ActionGuard
 from planners.horizon import HorizonConfig
 from planners.kernels.ga import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
 from planners.kernels.ga import plan as ga_plan
@@ -38,7 +40,7 @@ from planners.kernels.planner_model import tyre_table
 
 @dataclass(frozen=True)
 class GAConfig(HorizonConfig):
-    """Settings of the GA-MPC planner (paper §IV; defaults of SPEC §7).
+    """Settings of the GA-MPC planner (paper §IV; defaults in docs/design.md §8.3).
 
     The horizon, model step and weights are :class:`planners.horizon.HorizonConfig`'s.
     """
@@ -62,10 +64,9 @@ class GAConfig(HorizonConfig):
     """Option: additive mutation step, a fraction of lim (0 = the paper's rule) [-].
 
     On by default because it measurably helps: with the paper's purely multiplicative rule a
-    gene at zero never moves, the zero solution (first plan, or a straight) fills the
-    population through elitism and roulette, and the car coasts until errors grow; on the
-    first 600 steps of the 8 m/s lap it cut the RMS speed error from 0.23 to 0.07 m/s and
-    the accumulated stage cost by a third (0.24 to 0.16)."""
+    gene at zero never moves, so the zero solution (first plan, or a straight) fills the
+    population through elitism and roulette and the car coasts until errors grow (measured
+    effect in docs/tuning.md §2)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -130,6 +131,7 @@ class GaMpcPolicy:
         self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
         self._t = np.arange(self.config.n_steps + 1) * self.config.dt
         self._no_record = np.empty((0, self.config.n_pop, self.config.n_steps, NU))
+        self.guard = ActionGuard(context)
         self.reset()
 
     def reset(self, *, seed: int | None = None) -> None:
@@ -139,6 +141,7 @@ class GaMpcPolicy:
         self._last_plan: Plan | None = None
         self._n_fallbacks = 0
         self._n_plans = 0
+        self.guard.reset()
 
     @property
     def last_plan(self) -> Plan | None:
@@ -188,10 +191,9 @@ class GaMpcPolicy:
         if new_plan is not None:
             stats = dict(new_plan.stats, n_fallbacks=float(self._n_fallbacks))
             self._last_plan = dataclasses.replace(new_plan, stats=stats)
-        safe_state = np.where(np.isfinite(state), state, 0.0)
-        action = action_for_rates(u, safe_state, self.context.action_mode, self.context.dt,
+        action = action_for_rates(u, state, self.context.action_mode, self.context.dt,
                                   self.context.vehicle)
-        return np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
+        return self.guard(action, state)
 
     def _fallback(self) -> np.ndarray:
         """The previous solution one control period on, or zero rates; counted."""

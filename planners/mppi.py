@@ -40,6 +40,7 @@ from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
 from planners.base import Plan
 from planners.context import PolicyContext, parse_info
+from planners.guard import ActionGuard
 from planners.horizon import HorizonConfig
 from planners.kernels.planner_model import rollout, tyre_table
 from planners.kernels.population import evaluate_population
@@ -72,9 +73,8 @@ class MPPIConfig(HorizonConfig):
     temperature: float = 0.05
     """lambda of the exponential weights [-] (same unit as L_tot).
 
-    Chosen against the default weights (seed 0, lap 8 m/s / parked 8 m/s / lap 4 m/s):
-    0.05 completes all three (70.5 s, 67.2 s, 198.5 s); 0.1 and 0.15 average the samples
-    more, drive slower (82-105 s at 8 m/s) and stall on the 4 m/s lap.
+    Set against the default cost weights: higher temperatures average the samples more,
+    drive slower and stall on the 4 m/s lap (trials in docs/tuning.md §3).
     """
     sigma: tuple[float, float] = (0.3, 1500.0)
     """Noise standard deviation on the input rates [rad/s, N m/s]."""
@@ -231,6 +231,7 @@ class MppiPolicy:
         self._lo = np.array([self._cp.ddelta_min, self._cp.dtau_min])
         self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
         self._t = np.arange(self.config.n_steps + 1) * self.config.dt
+        self.guard = ActionGuard(context)
         self.reset()
 
     def reset(self, *, seed: int | None = None) -> None:
@@ -239,6 +240,7 @@ class MppiPolicy:
         self._nominal = np.zeros((self.config.n_steps, NU))
         self._last_plan: Plan | None = None
         self._n_fallbacks = 0
+        self.guard.reset()
 
     @property
     def last_plan(self) -> Plan | None:
@@ -246,7 +248,11 @@ class MppiPolicy:
         return self._last_plan
 
     def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
-        """Normalised env action (2,); always finite and in bounds."""
+        """Normalised env action (2,) for the plan's first input; always finite and in bounds.
+
+        A non-finite plan falls back to the shifted previous plan (or zero rates), counted in
+        ``last_plan.stats["n_fallbacks"]``; the action then passes :attr:`guard`.
+        """
         state, obstacles, v_ref = parse_info(info)
         cfg = self.config
         u = None
@@ -270,7 +276,6 @@ class MppiPolicy:
             self._n_fallbacks += 1
             u = self._nominal[0] if np.all(np.isfinite(self._nominal[0])) else np.zeros(NU)
         u = np.clip(u, self._lo, self._hi)
-        safe_state = np.where(np.isfinite(state), state, 0.0)
-        action = action_for_rates(u, safe_state, self.context.action_mode, self.context.dt,
+        action = action_for_rates(u, state, self.context.action_mode, self.context.dt,
                                   self.context.vehicle)
-        return np.clip(np.nan_to_num(action, nan=0.0), -1.0, 1.0)
+        return self.guard(action, state)

@@ -16,6 +16,7 @@ from ga_drive_env.action import action_for_rates, rates_towards
 from ga_drive_env.info import StepInfo
 from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from planners.context import PolicyContext
+from planners.guard import ActionGuard
 
 
 @dataclass(frozen=True)
@@ -57,10 +58,12 @@ class PurePursuitPolicy:
         self.config = config or PurePursuitConfig()
         self._integral = 0.0
         self._preview = np.linspace(0.0, self.config.preview_distance, 11)
+        self.guard = ActionGuard(context)
 
     def reset(self, *, seed: int | None = None) -> None:
         """Clear the speed integrator (the policy is deterministic; ``seed`` is unused)."""
         self._integral = 0.0
+        self.guard.reset()
 
     def target_speed(self, s: float, v_ref: float) -> float:
         """v_ref, capped by sqrt(a_max / kappa) over the curvature preview [m/s]."""
@@ -88,4 +91,7 @@ class PurePursuitPolicy:
         targets = np.array([np.clip(delta, -veh.delta_max, veh.delta_max),
                             np.clip(tau, veh.tau_min, veh.tau_max)])
         u = rates_towards(targets, x[IX_DELTA], x[IX_TAU], ctx.dt, veh)
-        return action_for_rates(u, x, ctx.action_mode, ctx.dt, veh).astype(np.float32)
+        # Rounded to float32 as this baseline always has, so that its published results stay
+        # bit-identical; the guard widens it exactly to float64.
+        action = action_for_rates(u, x, ctx.action_mode, ctx.dt, veh).astype(np.float32)
+        return self.guard(action, x)

@@ -1,50 +1,118 @@
-"""Policies by name, for scripts.
+"""Policies by name, and the one parser of policy strings.
 
-Names: ``ga-mpc``, ``mppi``, ``pure-pursuit``, ``ppo`` (the shipped model), and
-``ppo:PATH`` / ``sac:PATH`` (any SB3 zip).
+A policy string is ``NAME`` or ``NAME:ARG``, split at the first colon:
 
-A dict from name to factory; ``"algo:PATH"`` strings are parsed here and nowhere else.
+* ``ga-mpc``, ``mppi``, ``pure-pursuit``: ``ARG`` is a comma-separated list of ``field=value``
+  options for the planner's config dataclass (:class:`planners.ga_mpc.GAConfig`,
+  :class:`planners.mppi.MPPIConfig`, :class:`planners.pure_pursuit.PurePursuitConfig`), e.g.
+  ``ga-mpc:n_pop=100,n_gen=20`` or ``pure-pursuit:lookahead_time=1.2``.
+* ``ppo``: the shipped PPO model; ``ppo:PATH`` / ``sac:PATH``: any SB3 zip. ``ARG`` is the
+  path, verbatim (it may contain ``:``, ``=`` and ``,``). SB3 policies take no options.
+
+A value is read as a bool (``true`` / ``false``, any case), else an int (``100``), else a
+float (``0.8``, ``1e-3``), else a string. Its type is then checked against the field's
+annotation (an int is accepted for a float field and widened), and its range by the
+dataclass itself. Fields that hold tuples or nested configs (``input_limits``, ``sigma``,
+``weights``) are set from Python only: ``make_policy("ga-mpc", ctx, input_limits=(1.0, 4e3))``.
+
+Errors are ValueErrors naming the policy and the option: an unknown field lists the allowed
+ones, a bad value carries the dataclass's own message (``GAConfig.n_pop must be ...``).
+The string is the policy's name everywhere downstream (metrics' ``policy`` column, figure
+names), so runs with different options stay apart.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+import typing
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
 
 from planners.base import Policy
 from planners.context import PolicyContext
 
+RL_ALGORITHMS = ("ppo", "sac")
+OptionValue = bool | int | float | str
 
-def _ga_mpc(context: PolicyContext) -> Policy:
+
+def _ga_mpc_config() -> type:
+    from planners.ga_mpc import GAConfig
+
+    return GAConfig
+
+
+def _ga_mpc(context: PolicyContext, config: Any) -> Policy:
     from planners.ga_mpc import GaMpcPolicy
 
-    return GaMpcPolicy(context)
+    return GaMpcPolicy(context, config)
 
 
-def _mppi(context: PolicyContext) -> Policy:
+def _mppi_config() -> type:
+    from planners.mppi import MPPIConfig
+
+    return MPPIConfig
+
+
+def _mppi(context: PolicyContext, config: Any) -> Policy:
     from planners.mppi import MppiPolicy
 
-    return MppiPolicy(context)
+    return MppiPolicy(context, config)
 
 
-def _pure_pursuit(context: PolicyContext) -> Policy:
+def _pure_pursuit_config() -> type:
+    from planners.pure_pursuit import PurePursuitConfig
+
+    return PurePursuitConfig
+
+
+def _pure_pursuit(context: PolicyContext, config: Any) -> Policy:
     from planners.pure_pursuit import PurePursuitPolicy
 
-    return PurePursuitPolicy(context)
+    return PurePursuitPolicy(context, config)
 
 
-def _shipped_ppo(context: PolicyContext) -> Policy:
+def _shipped_ppo(context: PolicyContext, config: Any) -> Policy:
     from planners.rl.sb3 import Sb3Policy, shipped_model_path
 
     return Sb3Policy.load(shipped_model_path(), context, algorithm="ppo")
 
 
-POLICIES: dict[str, Callable[[PolicyContext], Policy]] = {
-    "ga-mpc": _ga_mpc,
-    "mppi": _mppi,
-    "pure-pursuit": _pure_pursuit,
-    "ppo": _shipped_ppo,
+class PolicyEntry(NamedTuple):
+    """How to build one named policy."""
+
+    build: Callable[[PolicyContext, Any], Policy]
+    """Factory ``(context, config)``; ``config`` is None for policies without options."""
+    config_class: Callable[[], type] | None
+    """Returns the options dataclass (imported lazily), or None: the policy takes none."""
+
+
+POLICIES: dict[str, PolicyEntry] = {
+    "ga-mpc": PolicyEntry(_ga_mpc, _ga_mpc_config),
+    "mppi": PolicyEntry(_mppi, _mppi_config),
+    "pure-pursuit": PolicyEntry(_pure_pursuit, _pure_pursuit_config),
+    "ppo": PolicyEntry(_shipped_ppo, None),
 }
-RL_ALGORITHMS = ("ppo", "sac")
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A parsed policy string: ``name``, SB3 ``path`` (or None) and planner ``options``."""
+
+    name: str
+    path: str | None = None
+    options: Mapping[str, OptionValue] = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        if self.path is not None:
+            return f"{self.name}:{self.path}"
+        if not self.options:
+            return self.name
+        items = (f"{k}={str(v).lower() if isinstance(v, bool) else v}"
+                 for k, v in self.options.items())
+        return f"{self.name}:{','.join(items)}"
 
 
 def policy_names() -> list[str]:
@@ -52,20 +120,125 @@ def policy_names() -> list[str]:
     return [*POLICIES, *(f"{a}:PATH" for a in RL_ALGORITHMS)]
 
 
-def validate_policy_name(name: str) -> None:
-    """Raise ValueError naming the allowed policies when ``name`` is not one of them."""
-    algo, sep, path = name.partition(":")
-    if name in POLICIES or (sep and algo in RL_ALGORITHMS and path):
-        return
-    raise ValueError(f"policy must be one of {policy_names()}, got {name!r}")
+def _parse_value(text: str) -> OptionValue:
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
-def make_policy(name: str, context: PolicyContext) -> Policy:
-    """Build the policy called ``name`` from what the env makes public."""
-    validate_policy_name(name)
-    if name in POLICIES:
-        return POLICIES[name](context)
-    algo, _, path = name.partition(":")
+def parse_policy_spec(text: str) -> PolicySpec:
+    """Split a policy string (grammar in the module docstring) into a :class:`PolicySpec`.
+
+    Checks the grammar and the name, not the options (see :func:`policy_config`).
+
+    Raises:
+        ValueError: naming the allowed policies, or the malformed option.
+    """
+    name, sep, arg = text.partition(":")
+    if name in RL_ALGORITHMS and sep:
+        if not arg:
+            raise ValueError(f"policy {text!r}: {name}:PATH needs the path of an SB3 zip")
+        return PolicySpec(name, path=arg)
+    if name not in POLICIES:
+        raise ValueError(f"policy must be one of {policy_names()}, got {text!r}")
+    if not sep:
+        return PolicySpec(name)
+    if POLICIES[name].config_class is None:
+        raise ValueError(f"policy {name!r} takes no options, got {text!r}")
+    options: dict[str, OptionValue] = {}
+    for item in arg.split(","):
+        key, eq, value = (part.strip() for part in item.partition("="))
+        if not key.isidentifier() or not eq or not value:
+            raise ValueError(f"policy {text!r}: option {item.strip()!r} is not field=value "
+                             f"(write {name}:field=value,field=value)")
+        if key in options:
+            raise ValueError(f"policy {text!r}: option {key!r} is given twice")
+        options[key] = _parse_value(value)
+    return PolicySpec(name, options=options)
+
+
+def _type_name(hint: Any) -> str:
+    return hint.__name__ if isinstance(hint, type) else str(hint)
+
+
+def _checked(owner: str, key: str, value: Any, hint: Any, from_text: bool) -> Any:
+    """``value`` for the field ``owner.key`` annotated ``hint``; ValueError if of a wrong type."""
+    if hint is bool:
+        ok = isinstance(value, (bool, np.bool_))
+    elif hint is int:
+        ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    elif hint is float:
+        ok = (isinstance(value, (int, float, np.integer, np.floating))
+              and not isinstance(value, (bool, np.bool_)))
+        value = float(value) if ok else value
+    elif hint is str:
+        ok = isinstance(value, str)
+    elif from_text:
+        raise ValueError(f"{owner}.{key} is a {_type_name(hint)} and cannot be set in a policy "
+                         f"string; pass it to make_policy(..., {key}=...)")
+    else:
+        return value  # tuples and nested configs: the dataclass checks them
+    if not ok:
+        raise ValueError(f"{owner}.{key} must be {_type_name(hint)}, got {value!r}")
+    return value
+
+
+def policy_config(text: str | PolicySpec, **options: Any) -> Any:
+    """The config dataclass of a policy string plus ``options``; None for SB3 policies.
+
+    ``options`` (Python values) join those of the string; naming one in both is an error.
+
+    Raises:
+        ValueError: naming the policy and the option (unknown field, wrong type, given twice),
+            or the dataclass's own error for a value out of range.
+    """
+    spec = text if isinstance(text, PolicySpec) else parse_policy_spec(text)
+    entry = POLICIES.get(spec.name)
+    if entry is None or entry.config_class is None:
+        if options:
+            raise ValueError(f"policy {str(spec)!r} takes no options, got {sorted(options)}")
+        return None
+    cls = entry.config_class()
+    allowed = [f.name for f in dataclasses.fields(cls) if f.init]
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for source, from_text in ((spec.options, True), (options, False)):
+        for key, value in source.items():
+            if key not in allowed:
+                raise ValueError(f"policy {spec.name!r} has no option {key!r}; allowed: "
+                                 f"{', '.join(allowed)}")
+            if key in values:
+                raise ValueError(f"policy {str(spec)!r}: option {key!r} is given twice")
+            values[key] = _checked(cls.__name__, key, value, hints[key], from_text)
+    return cls(**values)
+
+
+def validate_policy_name(name: str) -> PolicySpec:
+    """Parse ``name`` and build its config, so bad names and options fail before any episode.
+
+    Raises:
+        ValueError: as :func:`parse_policy_spec` and :func:`policy_config`.
+    """
+    spec = parse_policy_spec(name)
+    policy_config(spec)
+    return spec
+
+
+def make_policy(name: str, context: PolicyContext, **options: Any) -> Policy:
+    """Build the policy of the string ``name`` (with ``options``) from what the env makes public.
+
+    Example: ``make_policy("ga-mpc", ctx, n_pop=100)`` is ``make_policy("ga-mpc:n_pop=100",
+    ctx)``: a :class:`planners.ga_mpc.GaMpcPolicy` with ``GAConfig(n_pop=100)``.
+    """
+    spec = parse_policy_spec(name)
+    config = policy_config(spec, **options)
+    if spec.path is None:
+        return POLICIES[spec.name].build(context, config)
     from planners.rl.sb3 import Sb3Policy
 
-    return Sb3Policy.load(path, context, algorithm=algo)
+    return Sb3Policy.load(spec.path, context, algorithm=spec.name)

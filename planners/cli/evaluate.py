@@ -4,6 +4,7 @@ Examples:
     ga-drive-evaluate                                  # GA-MPC, lap at 8 m/s
     ga-drive-evaluate --policy ga-mpc mppi pure-pursuit --scenario all --workers 2
     ga-drive-evaluate --scenario friction --mu 0.3 0.7 --video
+    ga-drive-evaluate --policy ga-mpc ga-mpc:n_pop=100,n_gen=20 --scenario parked
     ga-drive-evaluate --env highway:racetrack-v0 --policy ga-mpc mppi pure-pursuit --seeds 0 1
 """
 
@@ -56,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="highway: ellipse standing for each 5 m x 2 m car (default: "
                         "circumscribed)")
     p.add_argument("--policy", nargs="+", default=["ga-mpc"],
-                   help=f"policies: {', '.join(policy_names())} (default: ga-mpc)")
+                   help=f"policies: {', '.join(policy_names())} (default: ga-mpc); a "
+                        "planner takes its config's fields as NAME:field=value,..., e.g. "
+                        "ga-mpc:n_pop=100,n_gen=20 (values: int, float, true/false, text)")
     p.add_argument("--scenario", nargs="+", choices=[*SCENARIO_NAMES, "all"],
                    help="scenarios (default: lap at 8 m/s; 'all' for the four)")
     p.add_argument("--v-ref", nargs="+", type=float,

@@ -26,8 +26,28 @@ def test_evaluate_writes_metrics_table_and_figures(tmp_path, capsys):
     assert "| pure-pursuit | parked | 8 |" in capsys.readouterr().out
 
 
+def test_policy_options_reach_the_run_and_name_its_rows(tmp_path):
+    policy = "pure-pursuit:lookahead_time=1.6,lateral_accel_max=3"
+    assert evaluate_policy.main(["--policy", "pure-pursuit", policy, "--scenario", "parked",
+                                 "--v-ref", "8", "--out", str(tmp_path), "--run-name", "opt",
+                                 "--quiet"]) == 0
+    run = tmp_path / "opt"
+    assert json.loads((run / "config.json").read_text())["policies"] == ["pure-pursuit", policy]
+    default, tuned = json.loads((run / "metrics.json").read_text())
+    assert (default["policy"], tuned["policy"]) == ("pure-pursuit", policy)
+    assert tuned["max_abs_y_m"] != default["max_abs_y_m"]  # the options changed the driving
+    with (run / "metrics.csv").open() as fh:
+        assert [row[0] for row in csv.reader(fh)][1:] == ["pure-pursuit", policy]
+    assert f"| {policy} | parked |" in (run / "summary.md").read_text()
+    tops = sorted(p.name for p in run.glob("top_parked_*.png"))
+    assert tops == ["top_parked_pure-pursuit-lookahead_time=1.6,lateral_accel_max=3_v8_mu0.7"
+                    "_seed0.png", "top_parked_pure-pursuit_v8_mu0.7_seed0.png"]
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--policy", "teleport"], "policy must be one of"),
+    (["--policy", "ga-mpc:n_popp=30"], "has no option 'n_popp'; allowed: "),
+    (["--policy", "pure-pursuit", "ga-mpc:n_pop=5"], "GAConfig.n_pop must be an integer >= 12"),
     (["--scenario", "moon"], "invalid choice"),
     (["--track", "nowhere.csv"], "track"),
 ])

@@ -122,6 +122,18 @@ def test_non_finite_state_falls_back_and_is_counted():
     assert policy.last_plan.stats["n_fallbacks"] == 1
 
 
+def test_action_the_shell_cannot_form_is_replaced_by_the_guard():
+    policy = policy_on(straight(), action_mode="absolute")
+    policy.reset(seed=0)
+    action = policy.act(np.zeros(1), info([np.nan] * 8))  # no state to target from
+    np.testing.assert_array_equal(action, [0.0, 0.0])
+    assert policy.guard.stats["n_nonfinite"] == 1
+    policy.act(np.zeros(1), info([0.0, 0.5, 0.1, 8.0, 0, 0, 0, 0]))
+    assert policy.guard.stats == {"n_actions": 2.0, "n_nonfinite": 1.0, "n_clipped": 0.0}
+    policy.reset(seed=0)
+    assert policy.guard.stats["n_actions"] == 0
+
+
 def test_last_plan_is_replaced_and_describes_the_horizon():
     policy = policy_on(straight())
     assert isinstance(policy, SupportsPlan) and policy.last_plan is None

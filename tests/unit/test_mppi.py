@@ -150,3 +150,12 @@ def test_policy_acts_in_bounds_and_deterministically():
     bad = dict(info, state=np.full(8, np.nan))
     action = policy.act(np.zeros(1), bad)
     assert np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1.0)
+
+
+def test_action_the_shell_cannot_form_is_replaced_by_the_guard():
+    ctx = PolicyContext(track=TableTrack(straight()), action_mode="absolute")
+    policy = MppiPolicy(ctx)
+    policy.reset(seed=0)
+    info = {"state": np.full(8, np.nan), "obstacles": np.zeros((0, 7)), "v_ref": 8.0}
+    np.testing.assert_array_equal(policy.act(np.zeros(1), info), [0.0, 0.0])
+    assert policy.guard.stats == {"n_actions": 1.0, "n_nonfinite": 1.0, "n_clipped": 0.0}
