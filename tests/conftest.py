@@ -1,8 +1,14 @@
 """Shared fixtures.
 
-Track fixtures: analytic centrelines with known answers (a circle, a stadium) and the
-shipped urban lap with its raw survey. Track fixtures are session-scoped: building them
-also compiles (or loads from cache) the CHS kernels once per session.
+Track fixtures: analytic centrelines with known answers (a circle, a stadium, a circle with
+a road wide enough to turn round on) and the shipped urban lap with its raw survey. Track
+fixtures are session-scoped: building them also compiles (or loads from cache) the CHS
+kernels once per session.
+
+Table fixtures: hand-built kernel track tables (``TrackTable``) with exact geometry, a
+straight and a circle, for kernel and policy tests that need no spline; ``TableTrack`` wraps
+one in the part of ``Track`` a policy uses, and ``step_info`` builds the ``info`` a policy
+reads.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.tracks.track import URBAN_LAP_SURVEY_CSV, Track
 
 # --- tracks --------------------------------------------------------------------------------
@@ -23,6 +30,10 @@ STADIUM_STRAIGHT = 40.0
 """Length of each straight of the stadium fixture [m]."""
 STADIUM_RADIUS = 10.0
 """Radius of the stadium fixture's two half circles [m]."""
+WIDE_ROAD_RADIUS = 200.0
+"""Radius of the wide-road circle fixture [m]."""
+WIDE_ROAD_WIDTH = 80.0
+"""Road width of the wide-road circle fixture [m]: a car can turn round without leaving it."""
 
 
 def circle_xy(radius: float, n: int = 2000) -> np.ndarray:
@@ -92,6 +103,13 @@ def stadium_track() -> Track:
 
 
 @pytest.fixture(scope="session")
+def wide_road_track() -> Track:
+    """A 200 m circle (counter-clockwise, s = 0 at (R, 0)) with a road 80 m wide."""
+    return Track.from_points(circle_xy(WIDE_ROAD_RADIUS, 4000), name="wide_circle",
+                             road_width=WIDE_ROAD_WIDTH)
+
+
+@pytest.fixture(scope="session")
 def urban_lap() -> Track:
     """The shipped urban lap (loaded from its knots)."""
     return Track.urban_lap()
@@ -101,3 +119,61 @@ def urban_lap() -> Track:
 def urban_survey() -> np.ndarray:
     """(12000, 2) shipped raw survey points the urban lap was fitted to [m]."""
     return np.loadtxt(URBAN_LAP_SURVEY_CSV, delimiter=",", comments="#", skiprows=2)
+
+
+# --- kernel track tables ---------------------------------------------------------------------
+
+
+def straight_table(length: float = 1000.0, n: int = 2001) -> TrackTable:
+    """An exactly straight road along +X: theta_c = kappa = 0 at ``n`` points over ``length``."""
+    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+
+
+def circle_table(radius: float = 30.0, n: int = 4001) -> TrackTable:
+    """An exact counter-clockwise circle from (R, 0): theta_c = s / R + pi / 2, kappa = 1 / R."""
+    length = 2.0 * math.pi * radius
+    s = np.linspace(0.0, length, n)
+    return TrackTable(length, length / (n - 1), s / radius + 0.5 * math.pi,
+                      np.full(n, 1.0 / radius))
+
+
+class TableTrack:
+    """The part of ``Track`` a policy uses (``length``, bounds, ``table()``) around a table."""
+
+    def __init__(self, table: TrackTable, bounds: tuple[float, float] = (-1.75, 1.75)) -> None:
+        self._table = table
+        self.length = table.length
+        self.bound_low, self.bound_high = bounds
+
+    def table(self) -> TrackTable:
+        return self._table
+
+
+def step_info(state, obstacles: np.ndarray | None = None, v_ref: float = 8.0) -> dict:
+    """The keys of ``StepInfo`` a model-based policy reads: state, obstacles (K, 7), v_ref."""
+    return {"state": np.asarray(state, dtype=float),
+            "obstacles": np.zeros((0, 7)) if obstacles is None else obstacles, "v_ref": v_ref}
+
+
+@pytest.fixture(scope="session")
+def make_straight_table() -> Callable[..., TrackTable]:
+    """Factory ``(length=1000, n=2001) -> TrackTable`` of an exactly straight road."""
+    return straight_table
+
+
+@pytest.fixture(scope="session")
+def make_circle_table() -> Callable[..., TrackTable]:
+    """Factory ``(radius=30, n=4001) -> TrackTable`` of an exact circle."""
+    return circle_table
+
+
+@pytest.fixture(scope="session")
+def make_table_track() -> Callable[..., TableTrack]:
+    """Factory ``(table, bounds=(-1.75, 1.75)) -> TableTrack`` for policies."""
+    return TableTrack
+
+
+@pytest.fixture(scope="session")
+def make_step_info() -> Callable[..., dict]:
+    """Factory ``(state, obstacles=None, v_ref=8.0) -> info`` as a policy reads it."""
+    return step_info

@@ -1,3 +1,7 @@
+"""The env through its public API: checkers, seeding, info, every ending, options, pickling,
+rendering."""
+
+import math
 import pickle
 
 import gymnasium as gym
@@ -7,7 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 from ga_drive_env import ENV_ID, EllipseObstacle
 from ga_drive_env.info import TERMINATION_REASONS, TRUNCATION_REASONS
-from ga_drive_env.state import IX_S, IX_Y
+from ga_drive_env.kernels.step import RUNNING, STATUS_NAMES
+from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y
 
 
 def make(**kw):
@@ -58,8 +63,10 @@ def test_step_returns_sb3_friendly_types():
     obs, r, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
     assert type(r) is float and type(term) is bool and type(trunc) is bool
     assert info["state"].shape == (8,) and info["obstacles"].shape == (0, 7)
-    assert set(info["reward_terms"]) == {"progress", "cost", "terminal"}
-    assert r == pytest.approx(sum(info["reward_terms"].values()))
+    terms = info["reward_terms"]
+    assert {"progress", "terminal"} <= set(terms)
+    assert all(type(v) is float for v in terms.values())
+    assert r == pytest.approx(sum(terms.values()))
 
 
 def test_info_carries_truth_and_obstacles():
@@ -109,9 +116,54 @@ def test_time_limit_truncates_with_its_reason():
     assert trunc and not term and info["termination"] == "time_limit" and steps == 20
 
 
-def test_termination_reasons_are_documented():
-    assert set(TERMINATION_REASONS) == {"collision", "off_road", "loss_of_control"}
-    assert set(TRUNCATION_REASONS) == {"lap_complete", "time_limit"}
+def test_lap_complete_truncates_with_its_reason():
+    env = make(laps=0.05, v_ref=8.0)
+    _, info = env.reset(seed=0)
+    length = env.unwrapped.track.length
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.zeros(2))
+        if term or trunc:
+            break
+    assert trunc and not term and info["termination"] == "lap_complete"
+    # the first step past 5 % of the lap: less than one step (0.05 s x 8 m/s) beyond it
+    assert 0.05 * length <= info["progress"] < 0.05 * length + 0.5
+
+
+def heading_error(track, state) -> float:
+    """|psi - theta_c(s)| wrapped to [0, pi] [rad], from the exact spline."""
+    return abs(math.remainder(state[IX_PSI] - float(track.heading(state[IX_S])), 2 * math.pi))
+
+
+def test_turning_round_on_a_wide_road_is_loss_of_control(wide_road_track):
+    """Full left lock at 8 m/s on a road 80 m wide: the car turns round without leaving the
+    road and the episode ends the first step its heading error passes 90 deg.
+
+    This car understeers: held inputs on the 5.5 m urban road leave it before it spins
+    (sideslip stays below 10 deg here), so the road is widened to let the heading go.
+    """
+    env = make(track=wide_road_track, v_ref=8.0)
+    env.reset(seed=0)
+    errors = []
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.array([1.0, 0.0]))
+        errors.append(heading_error(wide_road_track, info["state"]))
+        if term or trunc:
+            break
+    x = info["state"]
+    assert term and not trunc and info["termination"] == "loss_of_control"
+    assert errors[-1] > 0.5 * math.pi >= max(errors[:-1])
+    assert abs(x[IX_Y]) < 0.5 * wide_road_track.road_width  # not off_road
+    assert math.hypot(x[IX_VX], x[IX_VY]) > 2.0  # still moving: not creeping at rest
+    assert info["reward_terms"]["terminal"] < 0
+
+
+def test_every_kernel_status_is_a_documented_termination_reason():
+    """The env names a terminated episode ``STATUS_NAMES[status]``: each name is one of
+    TERMINATION_REASONS and each reason has a status, so no ending goes unnamed."""
+    assert STATUS_NAMES[RUNNING] is None
+    assert set(STATUS_NAMES) - {None} == set(TERMINATION_REASONS)
+    assert len(STATUS_NAMES) == len(TERMINATION_REASONS) + 1
+    assert not set(TERMINATION_REASONS) & set(TRUNCATION_REASONS)
 
 
 @pytest.mark.parametrize("bad", [np.array([np.nan, 0.0]), np.array([0.0, np.inf])])
@@ -196,11 +248,17 @@ def test_rgb_array_frame_is_drawn():
     assert ((centre[:, 2] - centre[:, 0]) > 60).any()
 
 
-def test_human_mode_works_headless():
+def test_human_mode_works_headless_and_closes_its_window():
+    plt = pytest.importorskip("matplotlib.pyplot")
+    before = set(plt.get_fignums())
     env = make(render_mode="human")
-    env.reset(seed=0)
-    env.step(np.zeros(2))
+    obs, _ = env.reset(seed=0)
+    obs, _, _, _, _ = env.step(np.zeros(2))
+    assert env.observation_space.contains(obs)
+    assert env.render() is None  # human mode draws into its window and returns nothing
+    assert len(set(plt.get_fignums()) - before) == 1
     env.close()
+    assert set(plt.get_fignums()) == before
 
 
 def test_plant_friction_is_not_the_planners():

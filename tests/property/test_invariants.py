@@ -1,7 +1,7 @@
 """Hypothesis: single-track model and env invariants over any in-bounds state, input or action.
 
-SPEC §9: the plant never returns NaN, whatever the state. Each test's docstring names the bug
-it is there to catch; each was checked to fail against that bug (a mutated copy of the
+docs/design.md §13: the plant never returns NaN, whatever the state. Each test's docstring
+names the bug it is there to catch; each was checked to fail against that bug (a mutated copy of the
 package) before it was kept.
 
 The state box is the physically meaningful one: on the road (|y| <= 2.75 m, half the road
@@ -130,12 +130,6 @@ def energy_gain_bound(x: np.ndarray, u: np.ndarray, p: VehicleKernelParams,
     return horizon * power
 
 
-def straight_table(length: float = 1000.0) -> TrackTable:
-    """An exactly straight road along +X: theta_c = kappa = 0 everywhere."""
-    n = 1001
-    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
-
-
 def mirrored(x: np.ndarray) -> np.ndarray:
     """Reflection about the centreline of a straight: y, psi, V_y, omega, delta change sign."""
     m = x.copy()
@@ -201,7 +195,7 @@ def test_model_gains_no_more_energy_than_the_drive_can_supply(urban_lap, steppin
          us=[np.array([1.0, 0.0])] * 10)
 @example(x=np.array([0.0, 0.5, 0.1, 8.0, 0.5, 0.3, -0.5, 100.0]),
          us=[np.array([-1.0, 0.0])] * 3)  # steering held against its bound
-def test_mirrored_state_and_steering_give_mirrored_trajectory(x, us):
+def test_mirrored_state_and_steering_give_mirrored_trajectory(make_straight_table, x, us):
     """Reflecting start and steering about a straight's centreline reflects the trajectory.
 
     From ``x`` with rates ``(+ddelta, dtau)`` and from ``mirrored(x)`` with ``(-ddelta,
@@ -214,7 +208,7 @@ def test_mirrored_state_and_steering_give_mirrored_trajectory(x, us):
     ``>=`` on the other; the second example holds the wheel at its bound), a constant
     offset added to y'.
     """
-    table = straight_table()
+    table = make_straight_table(1000.0, 1001)
     p = NOMINAL.kernel()
     a, b = x, mirrored(x)
     for u in us:
@@ -226,15 +220,16 @@ def test_mirrored_state_and_steering_give_mirrored_trajectory(x, us):
 @MODEL
 @given(vx=st.floats(2.0, 25.0), ddelta=st.floats(0.1, NOMINAL.ddelta_max),
        tau=st.floats(0.0, NOMINAL.tau_max), n=st.integers(5, 10))
-def test_steering_left_from_the_centreline_moves_left(vx, ddelta, tau, n):
-    """Positive steering rate turns the car left: y > 0, psi > 0 (SPEC §2: y left positive).
+def test_steering_left_from_the_centreline_moves_left(make_straight_table, vx, ddelta, tau, n):
+    """Positive steering rate turns the car left: y > 0, psi > 0 (y left positive, design.md §1).
 
     Catches: a global sign flip of steering or of the lateral force, which the mirror test
     cannot see (a flipped model is still mirror-symmetric).
     """
     x = np.array([0.0, 0.0, 0.0, vx, 0.0, 0.0, 0.0, tau])
+    table = make_straight_table(1000.0, 1001)
     for _ in range(n):
-        x = step(x, np.array([ddelta, 0.0]), PLANT_STEPPING, straight_table(), NOMINAL.kernel())
+        x = step(x, np.array([ddelta, 0.0]), PLANT_STEPPING, table, NOMINAL.kernel())
     assert x[IX_Y] > 0.0 and x[IX_PSI] > 0.0
 
 

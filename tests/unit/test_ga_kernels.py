@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from ga_drive_env.cost import CostWeights, cost_params
-from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
 from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
@@ -37,12 +36,13 @@ G = GAConfig().kernel()
 PAPER = G._replace(add_mut=0.0)  # the paper's purely multiplicative mutation
 
 
-def straight(length=1000.0, n=2001):
-    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+@pytest.fixture(scope="module")
+def track(make_straight_table):
+    """A 1 km straight road."""
+    return make_straight_table(1000.0, 2001)
 
 
-def run_plan(x0, seed, obstacles=None, previous=None, g=G, track=None):
-    track = straight() if track is None else track
+def run_plan(track, x0, seed, obstacles=None, previous=None, g=G):
     obstacles = np.zeros((0, NO)) if obstacles is None else obstacles
     previous = np.zeros(NG) if previous is None else previous
     best = np.empty(NG)
@@ -201,8 +201,7 @@ def test_ga_operators_find_the_optimum_of_a_quadratic_toy_problem():
     np.testing.assert_allclose(best, target, atol=0, rtol=0.1)
 
 
-def test_fused_evaluation_equals_trajectory_cost_of_the_rollout():
-    track = straight()
+def test_fused_evaluation_equals_trajectory_cost_of_the_rollout(track):
     x0 = np.array([10.0, 0.5, 0.05, 7.0, 0.1, 0.05, 0.02, 100.0])
     genes = np.array([[0.01, 0.2, 100.0, -500.0], [0.0, 1.5, 0.0, 8000.0]])  # second exceeds
     inputs = np.empty((2, 20, 2))
@@ -220,42 +219,41 @@ def test_fused_evaluation_equals_trajectory_cost_of_the_rollout():
             trajectory_cost(states, inputs[j], 8.0, predictions, track, CP), rel=1e-12)
 
 
-def test_plan_is_deterministic_for_seed_and_varies_with_it():
+def test_plan_is_deterministic_for_seed_and_varies_with_it(track):
     x0 = np.array([5.0, 0.8, 0.25, 7.0, 0.0, 0.0, 0.0, 0.0])  # heading for the left edge
-    a = run_plan(x0, 11)
-    b = run_plan(x0, 11)
-    c = run_plan(x0, 12)
+    a = run_plan(track, x0, 11)
+    b = run_plan(track, x0, 11)
+    c = run_plan(track, x0, 12)
     np.testing.assert_array_equal(a[2], b[2])
     np.testing.assert_array_equal(a[3], b[3])
     assert a[0] == b[0]
     assert not np.array_equal(a[2], c[2])
 
 
-def test_plan_is_identical_for_any_thread_count():
+def test_plan_is_identical_for_any_thread_count(track):
     x0 = np.array([5.0, -0.6, 0.02, 9.0, 0.0, 0.0, 0.0, 50.0])
     n = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        one = run_plan(x0, 3)
+        one = run_plan(track, x0, 3)
     finally:
         numba.set_num_threads(n)
-    many = run_plan(x0, 3)
+    many = run_plan(track, x0, 3)
     np.testing.assert_array_equal(one[2], many[2])
     np.testing.assert_array_equal(one[5], many[5])
 
 
-def test_best_cost_never_increases_across_generations():
+def test_best_cost_never_increases_across_generations(track):
     x0 = np.array([5.0, 1.2, 0.1, 6.0, 0.0, 0.0, 0.1, 0.0])
-    cost, n_bad, best, states, inputs, history = run_plan(x0, 0, g=G._replace(n_gen=15))
+    cost, n_bad, best, states, inputs, history = run_plan(track, x0, 0, g=G._replace(n_gen=15))
     assert np.all(np.diff(history) <= 0.0)
     assert history[-1] == cost
     assert n_bad == 0
 
 
-def test_plan_beats_doing_nothing_and_returns_its_prediction():
+def test_plan_beats_doing_nothing_and_returns_its_prediction(track):
     x0 = np.array([5.0, 1.0, 0.25, 7.0, 0.0, 0.0, 0.0, 0.0])  # heading for the left edge
-    track = straight()
-    cost, _, best, states, inputs, history = run_plan(x0, 0, track=track)
+    cost, _, best, states, inputs, history = run_plan(track, x0, 0)
     zero = np.zeros((1, 20, 2))
     idle = np.empty(1)
     evaluate_population(x0, zero, 0, 8.0, np.empty((21, 0, NO)), 0.06, 2, track, VP, TYRE, CP,
@@ -269,18 +267,17 @@ def test_plan_beats_doing_nothing_and_returns_its_prediction():
     assert np.all(np.abs(inputs[:, 0]) <= 1.0) and np.all(np.abs(inputs[:, 1]) <= 5000.0)
 
 
-def test_plan_stays_finite_for_a_non_finite_state():
+def test_plan_stays_finite_for_a_non_finite_state(track):
     x0 = np.full(8, np.nan)
     previous = np.array([0.0, 0.1, 0.0, 10.0])
-    cost, n_bad, best, states, inputs, history = run_plan(x0, 0, previous=previous)
+    cost, n_bad, best, states, inputs, history = run_plan(track, x0, 0, previous=previous)
     assert cost == math.inf
     assert n_bad == G.n_pop + (G.n_gen - 1) * (G.n_pop - 1)
     assert np.all(np.isfinite(best)) and np.all(np.isfinite(inputs))
 
 
-def test_recorded_generations_replay_to_the_plan_history():
+def test_recorded_generations_replay_to_the_plan_history(track):
     x0 = np.array([5.0, 0.4, 0.05, 8.0, 0.0, 0.0, 0.0, 50.0])
-    track = straight()
     recorded = np.empty((G.n_gen, G.n_pop, G.n_steps, 2))
     history = np.empty(G.n_gen)
     plan(x0, 8.0, np.zeros((0, NO)), np.zeros(NG), G, track, VP, TYRE, CP,

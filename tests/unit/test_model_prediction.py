@@ -18,7 +18,6 @@ import math
 import numpy as np
 import pytest
 
-from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.kernels.vehicle import rollout
 from ga_drive_env.vehicle import VehicleParams
 from planners.kernels.ga import candidate_inputs
@@ -31,25 +30,17 @@ TYRE = tyre_table(VP.b, VP.c, VP.e)
 BOUNDS = np.array([0.05, 0.02, 2e-3, 0.03])
 
 
-def straight(length=2000.0, n=4001):
-    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
-
-
-def circle(radius, n=4001):
-    length = 2 * math.pi * radius
-    s = np.linspace(0.0, length, n)
-    return TrackTable(length, length / (n - 1), s / radius + math.pi / 2, np.full(n, 1 / radius))
-
-
+STRAIGHT = None
+"""Track radius of a case on a 2 km straight (any other radius [m] is a circle)."""
 CASES = {
-    "straight, 8 m/s, steering ramp": (straight(), 0.0, [0, 0, 0, 8, 0, 0, 0, 100],
+    "straight, 8 m/s, steering ramp": (STRAIGHT, 0.0, [0, 0, 0, 8, 0, 0, 0, 100],
                                        [0.02, 0.1, 0, 0]),
-    "turn 1 radius, 8 m/s": (circle(9.2), math.pi / 2, [0, 0, 0, 8, 0, 0.8, 0.25, 100],
+    "turn 1 radius, 8 m/s": (9.2, math.pi / 2, [0, 0, 0, 8, 0, 0.8, 0.25, 100],
                              [-0.01, 0.1, -50, 0]),
-    "turn 2 radius, 4 m/s": (circle(5.3), math.pi / 2, [0, 0, 0, 4, 0, 0.7, 0.4, 50],
+    "turn 2 radius, 4 m/s": (5.3, math.pi / 2, [0, 0, 0, 4, 0, 0.7, 0.4, 50],
                              [0.0, 0.05, 0, 200]),
-    "18 m/s, full braking": (straight(), 0.0, [0, 0, 0, 18, 0, 0, 0, 0], [0.0, 0.05, 0, -5000]),
-    "from rest, wheels steered": (straight(), 0.0, [0, 0, 0, 0, 0, 0, 0.4, 0], [0, 0, 0, 3000]),
+    "18 m/s, full braking": (STRAIGHT, 0.0, [0, 0, 0, 18, 0, 0, 0, 0], [0.0, 0.05, 0, -5000]),
+    "from rest, wheels steered": (STRAIGHT, 0.0, [0, 0, 0, 0, 0, 0, 0.4, 0], [0, 0, 0, 3000]),
 }
 
 
@@ -68,7 +59,11 @@ def prediction_error(track, psi0, x0, genes):
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_planner_model_tracks_the_plant_over_the_horizon(name):
-    error, plant = prediction_error(*CASES[name])
+def test_planner_model_tracks_the_plant_over_the_horizon(name, make_straight_table,
+                                                        make_circle_table):
+    radius, psi0, x0, genes = CASES[name]
+    track = (make_straight_table(2000.0, 4001) if radius is STRAIGHT
+             else make_circle_table(radius, 4001))
+    error, plant = prediction_error(track, psi0, x0, genes)
     assert np.all(np.isfinite(plant))
     assert np.all(error < BOUNDS), f"{name}: errors {error} exceed {BOUNDS}"

@@ -24,8 +24,14 @@ from ga_drive_env.obstacles import EllipseObstacle, as_array, check_on_track
 LENGTH = 500.0
 
 
-def test_columns_follow_the_info_layout():
-    assert (IO_S, IO_Y, IO_THETA, IO_VS, IO_VY, IO_A, IO_B, NO) == (0, 1, 2, 3, 4, 5, 6, 7)
+def test_column_constants_index_the_fields_they_name():
+    """Distinct field values: a swapped or duplicated IO_* constant reads the wrong one."""
+    ob = EllipseObstacle(s=10.0, y=-1.3, theta=0.1, v_s=3.0, v_y=0.2, a=2.5, b=1.1)
+    row = as_array([ob])[0]
+    assert row.shape == (NO,)
+    assert (row[IO_S], row[IO_Y], row[IO_THETA], row[IO_VS], row[IO_VY], row[IO_A],
+            row[IO_B]) == (ob.s, ob.y, ob.theta, ob.v_s, ob.v_y, ob.a, ob.b)
+    assert sorted((IO_S, IO_Y, IO_THETA, IO_VS, IO_VY, IO_A, IO_B)) == list(range(NO))
 
 
 def test_defaults_are_a_static_2_by_1_ellipse_on_the_road_axis():
@@ -100,15 +106,20 @@ def test_propagate_in_place_equals_two_half_steps():
     np.testing.assert_allclose(twice, once, atol=1e-12)
 
 
-def test_propagate_of_nothing():
+def test_propagate_of_nothing_is_nothing():
     out = np.zeros((0, NO))
     propagate(np.zeros((0, NO)), 1.0, LENGTH, out)
+    assert out.shape == (0, NO) and out.dtype == np.float64
 
 
-def test_check_on_track_accepts_obstacles_on_the_road():
-    check_on_track([EllipseObstacle(s=0.0, y=-3.5), EllipseObstacle(s=499.9, y=3.5)], LENGTH,
-                   7.0)
-    check_on_track([], LENGTH, 7.0)
+def test_check_on_track_accepts_the_road_up_to_its_edges_only():
+    on_edges = [EllipseObstacle(s=0.0, y=-3.5), EllipseObstacle(s=499.9, y=3.5)]
+    assert check_on_track(on_edges, LENGTH, 7.0) is None
+    assert check_on_track([], LENGTH, 7.0) is None
+    for beyond in (EllipseObstacle(s=10.0, y=math.nextafter(3.5, 4.0)),
+                   EllipseObstacle(s=math.nextafter(0.0, -1.0), y=0.0)):
+        with pytest.raises(ValueError, match="off the track"):
+            check_on_track([*on_edges, beyond], LENGTH, 7.0)
 
 
 @pytest.mark.parametrize("s, y, field", [(-0.1, 0.0, "s"), (500.0, 0.0, "s"),

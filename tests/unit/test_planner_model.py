@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.kernels.tire import lateral_force
 from ga_drive_env.kernels.vehicle import derivatives
 from ga_drive_env.state import IX_OMEGA, IX_VY, NX
@@ -30,8 +29,10 @@ VP = VehicleParams().kernel()
 TYRE = tyre_table(VP.b, VP.c, VP.e)
 
 
-def straight(length=2000.0, n=4001):
-    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+@pytest.fixture(scope="module")
+def track(make_straight_table):
+    """A 2 km straight road."""
+    return make_straight_table(2000.0, 4001)
 
 
 def table_force(alpha):
@@ -101,13 +102,12 @@ def test_substeps_keep_rk4_stable_and_are_one_at_speed():
         assert 0.06 / m * fastest_rate(vx, VP) <= 2.5 + 1e-12
 
 
-def test_lockstep_trajectories_do_not_depend_on_the_other_candidates():
+def test_lockstep_trajectories_do_not_depend_on_the_other_candidates(track):
     """Fast candidates idle (h = 0) or leave the pass while slow ones take extra sub-steps.
 
     40 candidates from rest to 12 m/s: enough for the vectorised loops, and a mix of 1 to 8
     sub-steps per model step, so the compacted further sub-steps are exercised too.
     """
-    track = straight()
     rng = np.random.default_rng(3)
     speeds = np.concatenate([[0.0, 0.3], rng.uniform(0.0, 12.0, 38)])
     starts = [np.array([0.0, 0.2, 0.0, v, 0.0, 0.0, 0.05, 50.0]) for v in speeds]

@@ -17,8 +17,10 @@ P = VehicleParams()
 K = P.kernel()
 
 
-def straight(length=5000.0, n=5001):
-    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+@pytest.fixture(scope="module")
+def road(make_straight_table):
+    """A 5 km straight road."""
+    return make_straight_table(5000.0, 5001)
 
 
 def reference_derivatives(x, u, theta_c, kappa, p: VehicleParams):
@@ -81,40 +83,40 @@ def test_hand_computed_straight_line_values():
     assert out[IX_Y] == pytest.approx(10 * math.sin(0.1), abs=1e-12)
 
 
-def test_coasting_loses_speed_through_aero_only():
+def test_coasting_loses_speed_through_aero_only(road):
     x = np.array([0.0, 0.0, 0.0, 15.0, 0.0, 0.0, 0.0, 0.0])
     work = np.empty((5, NX))
     t = 10.0
-    integrate(x, np.zeros(2), 0.01, 1000, straight(), K, x, work)
+    integrate(x, np.zeros(2), 0.01, 1000, road, K, x, work)
     v_exact = 15.0 / (1 + P.c_aero * 15.0 * t / P.m)  # dv/dt = -c v^2 / M
     assert x[IX_VX] == pytest.approx(v_exact, rel=1e-9)
     assert x[IX_Y] == 0.0 and x[IX_VY] == 0.0
 
 
-def test_left_and_right_steering_mirror():
+def test_left_and_right_steering_mirror(road):
     work = np.empty((5, NX))
     left = np.array([0.0, 0.0, 0.0, 8.0, 0.0, 0.0, 0.0, 100.0])
     right = left.copy()
-    integrate(left, np.array([0.4, 0.0]), 0.01, 300, straight(), K, left, work)
-    integrate(right, np.array([-0.4, 0.0]), 0.01, 300, straight(), K, right, work)
+    integrate(left, np.array([0.4, 0.0]), 0.01, 300, road, K, left, work)
+    integrate(right, np.array([-0.4, 0.0]), 0.01, 300, road, K, right, work)
     assert left[IX_Y] > 1.0 and left[IX_OMEGA] > 0
     mirror = np.array([1, -1, -1, 1, -1, -1, -1, 1.0])
     np.testing.assert_allclose(right, mirror * left, atol=1e-9)
 
 
-def test_finite_from_rest_with_full_steering():
+def test_finite_from_rest_with_full_steering(road):
     work = np.empty((5, NX))
     for tau in (0.0, 600.0, -1200.0):
         x = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, tau])
-        integrate(x, np.array([1.0, 5000.0]), 0.01, 500, straight(), K, x, work)
+        integrate(x, np.array([1.0, 5000.0]), 0.01, 500, road, K, x, work)
         assert np.all(np.isfinite(x))
         assert abs(x[6]) <= P.delta_max and P.tau_min <= x[7] <= P.tau_max
 
 
-def test_brakes_do_not_drive_backwards():
+def test_brakes_do_not_drive_backwards(road):
     work = np.empty((5, NX))
     x = np.array([0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, -1200.0])
-    integrate(x, np.zeros(2), 0.01, 500, straight(), K, x, work)
+    integrate(x, np.zeros(2), 0.01, 500, road, K, x, work)
     assert -1e-6 <= x[IX_VX] < 0.5
 
 
@@ -136,16 +138,16 @@ def test_rk4_is_fourth_order():
     assert 12.0 < e1 / e2 < 20.0  # 2^4 = 16
 
 
-def test_integrate_equals_repeated_rk4_steps_when_not_stiff():
+def test_integrate_equals_repeated_rk4_steps_when_not_stiff(road):
     x0 = np.array([0.0, 0.2, 0.05, 8.0, 0.0, 0.1, 0.2, 200.0])
     u = np.array([-0.3, 500.0])
     work = np.empty((5, NX))
     assert n_stable_substeps(8.0, 0.01, K) == 1
     a = x0.copy()
-    integrate(a, u, 0.01, 5, straight(), K, a, work)
+    integrate(a, u, 0.01, 5, road, K, a, work)
     b = x0.copy()
     for _ in range(5):
-        rk4_step(b, u, 0.01, straight(), K, b, work)
+        rk4_step(b, u, 0.01, road, K, b, work)
     np.testing.assert_array_equal(a, b)
 
 
@@ -161,25 +163,25 @@ def test_substeps_of_a_non_finite_speed_is_one():
     assert n_stable_substeps(math.inf, 0.01, K) == 1
 
 
-def test_low_speed_turn_radius_tends_to_kinematic():
+def test_low_speed_turn_radius_tends_to_kinematic(road):
     # At walking pace the tyres barely slip: alpha_f = alpha_r = 0 in eq:GA_model4 gives
     # omega = delta (V_x + eps) / (l_f + l_r) and V_y = l_r omega (the paper's kinematic-like
     # behaviour at low speed, eps included).
     x = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.2, 0.0])
     work = np.empty((5, NX))
-    integrate(x, np.zeros(2), 0.01, 300, straight(), K, x, work)
+    integrate(x, np.zeros(2), 0.01, 300, road, K, x, work)
     vx = x[IX_VX]
     omega = 0.2 * (vx + P.eps0 * math.exp(-vx)) / P.wheelbase
     assert x[IX_OMEGA] == pytest.approx(omega, rel=0.02)
     assert x[IX_VY] == pytest.approx(P.l_r * omega, rel=0.05)
 
 
-def test_lateral_acceleration_never_exceeds_friction_limit():
+def test_lateral_acceleration_never_exceeds_friction_limit(road):
     x = np.array([0.0, 0.0, 0.0, 12.0, 0.0, 0.0, 0.5, 600.0])
     work = np.empty((5, NX))
     d = np.empty(NX)
     for _ in range(200):
-        integrate(x, np.zeros(2), 0.01, 1, straight(), K, x, work)
+        integrate(x, np.zeros(2), 0.01, 1, road, K, x, work)
         derivatives(x, np.zeros(2), 0.0, 0.0, K, d)
         a_lat = d[IX_VY] + x[IX_OMEGA] * x[IX_VX]
         assert abs(a_lat) <= P.mu * GRAVITY * (1 + 1e-9)
