@@ -63,43 +63,13 @@ class CostWeights:
     """Weights W, S, P of eq:GA_cost2..eq:GA_cost5 and the horizon step they pair with.
 
     The paper publishes no weights. These were tuned once, in closed loop with GA-MPC on the
-    urban lap, and are used unchanged for every scenario (``lap`` 4/8 m/s, ``parked``
-    4..18 m/s, ``traffic``, ``friction``), as the paper does. How they were chosen:
-
-    * Scale. The soft constraints of eq:GA_cost4 are worth exactly e at their bound, whatever
-      the slope. So the tracking, comfort and obstacle terms must stay well below e for
-      ordinary errors, or the planner trades a bound for speed: with weights near 1 (first
-      trial) the car left the road bounds whenever the plant's friction was lower than the
-      planner's. A second tuning divided them by about ten; a third multiplied all of them,
-      obstacle numerator included, by 0.3 (the values below). Their balance, and the driving
-      away from the bounds, is unchanged, but at 18 m/s the speed error in the curves,
-      ``w4 (18 - 9)^2`` per second, had still been worth three times the bound's e, and the
-      exits of turns 1-3 reached |y| = 1.82-1.84 m (seeds 0-2). Scaled by 0.3: 1.67-1.69 m;
-      scale 0.4 gave 1.71 m, 0.2 gave 1.64 m with a slower 4 m/s lap (137 s, not 131 s).
-    * ``w6`` (yaw rate) is the lever that slows the car into curves (omega = V_x / R, so the
-      best curve speed is about ``v_ref w4 / (w4 + w6 / R^2)``): it keeps the plant inside
-      the bounds down to mu = 0.4 although the planner believes mu = 0.7 (``friction``), and
-      makes the 8 m/s lap slow for turn 2 as in the paper. Its price: at 4 m/s the car crawls
-      through turn 2 (about 1 m/s). ``w2`` (lateral offset) is raised with it, otherwise the
-      yaw penalty only widens the line and runs the exits onto the outer bound.
-    * ``w4`` (speed error) at a tenth of ``w2``: enough to overtake slow cars in ``traffic``
-      rather than follow them, small enough that the 12 m/s runs still brake for the curves.
-    * Comfort terms ``w5``, ``w7``, ``w8``, ``s1``, ``s2`` cost about 0.003..0.03 per second
-      at typical magnitudes (0.3 m/s of side slip, 0.3 rad, 300 N m, 0.5 rad/s, 2000 N m/s).
-    * Slopes ``p_*`` bring each exponential down from e at its bound to e^-2 (1/20 of that)
-      a tenth or so of the allowed range inside it (y: 0.4 m; delta: 0.15 rad; tau: 150 N m;
-      rates: 0.2 rad/s, 1000 N m/s), negligible at the centre.
-    * ``p_obs = w2 / 2``: the smallest clearance stays 0.1..0.35 m in the obstacle scenarios.
-      Trials at the second scale: with ``w2 = 1.5`` and ``p_obs = 1`` the car stopped behind
-      the parked car at 4 m/s (standing still, ``w4 v_ref^2 = 1.6`` per second, was cheaper
-      than the swerve); with ``p_obs = 0.4`` and ``w2 = 1.5`` the clearance fell to 0.05 m at
-      18 m/s; with ``p_obs = 1`` and ``w4 = 0.05`` the car stalled behind A in ``traffic``.
-    * Tried at the second scale against the 18 m/s exits, and rejected (max |y| at 18 m/s,
-      seed 0): a steeper lateral slope ``p_y`` 16 (1.82 m), 30 (1.79), 60 (1.78), 120
-      (1.77), or 30 with 30 generations (1.80); ``w2`` 1.5 (1.81), 2 (1.77, but it then
-      waits behind the parked car at 4 m/s); ``w6`` 2 or 3 (1.87, 1.86); ``p_y`` 60 with
-      ``w6`` 6..10 and ``w2`` 1.2..1.5 (1.76, clearance down to 0.05 m); ``p_y`` 60 with the
-      previous solution shifted (1.78).
+    urban lap, and are used unchanged for every scenario, as the paper does. The exponential
+    penalties of eq:GA_cost4 are worth e at their bound whatever the slope, so the tracking,
+    comfort and obstacle weights are small enough to keep those terms well below e for
+    ordinary errors (otherwise the planner trades a bound for speed); ``w6`` (yaw rate) is
+    what slows the car into curves, and ``p_obs = w2 / 2``. The cost is described in
+    docs/design.md §7; the trials behind each value, with their numbers, are in
+    docs/tuning.md §1.
     """
 
     w2: float = 0.3

@@ -1,4 +1,4 @@
-"""Elliptic obstacles in the curvilinear frame (SPEC §4, paper sec:GA_Constr).
+"""Elliptic obstacles in the curvilinear frame (docs/design.md §4, paper sec:GA_Constr).
 
 An obstacle is an ellipse with a pose ``[s, y, theta]`` and a speed ``[v_s, v_y]`` in the
 curvilinear frame of the track. It moves at constant speed along the road: the env moves
@@ -89,7 +89,7 @@ def as_array(obstacles: Sequence[EllipseObstacle]) -> np.ndarray:
 
 def check_on_track(obstacles: Sequence[EllipseObstacle], length: float,
                    road_width: float) -> None:
-    """Reject obstacles whose centre is off the track (SPEC §9).
+    """Reject obstacles whose centre is off the track (docs/design.md §13).
 
     Args:
         obstacles: the obstacles to check.

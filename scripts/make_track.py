@@ -1,4 +1,4 @@
-"""Regenerate the shipped urban lap (SPEC §2): simulated survey, CHS fit, two CSV files.
+"""Regenerate the shipped urban lap (docs/design.md §2.3): simulated survey, CHS fit, two CSV files.
 
 Writes ``urban_lap_survey.csv`` (the raw points, x,y [m]) and ``urban_lap_knots.csv``
 (s,x,y,tx,ty knots, read by :meth:`ga_drive_env.tracks.track.Track.urban_lap`) into ``--out-dir``.

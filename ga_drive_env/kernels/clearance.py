@@ -1,4 +1,4 @@
-"""World-frame poses and accurate ego-obstacle clearances for the env (SPEC §4).
+"""World-frame poses and accurate ego-obstacle clearances for the env (docs/design.md §4.2).
 
 | symbol   | meaning                                         | unit |
 |----------|-------------------------------------------------|------|

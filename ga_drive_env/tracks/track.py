@@ -1,4 +1,4 @@
-"""Track: the road centreline as a closed Cubic Hermite Spline (SPEC §2, paper §III-A, §V-A).
+"""Track: the centreline as a closed Cubic Hermite Spline (docs/design.md §2, paper §III-A).
 
 Conventions: the lap is driven counter-clockwise for the shipped urban lap (a user's points
 are driven in the order given); ``s`` is arc length from the first knot, wrapped modulo the
@@ -319,7 +319,7 @@ class Track:
 
         Args:
             xy: (N, 2) points along one lap; a repeated closing point is dropped.
-            ds: knot spacing [m] (SPEC: 4 m).
+            ds: knot spacing [m] (the paper's 4 m; docs/design.md §2.2).
             name: track label.
             road_width: road width [m].
             bound_low: lower lateral bound on the CoG [m].
@@ -371,7 +371,7 @@ class Track:
 
     @classmethod
     def urban_lap(cls) -> Track:
-        """The shipped urban lap (SPEC §2), loaded from its knots.
+        """The shipped urban lap (docs/design.md §2.3), loaded from its knots.
 
         The knots come from :mod:`ga_drive_env.tracks.urban_lap` via ``scripts/make_track.py``.
         """

@@ -1,4 +1,4 @@
-"""The shipped urban lap (SPEC §2, paper §V-A): its design centreline and simulated survey.
+"""The shipped urban lap (docs/design.md §2.3, paper §V-A): design centreline, simulated survey.
 
 The paper's GPS survey is not public, so the lap is reconstructed: a design centreline
 (:func:`urban_lap_centreline`: four straights along a block, four turns of cosine curvature
@@ -18,12 +18,12 @@ import numpy as np
 SURVEY_SEED = 2017
 """Default seed of :func:`synthesise_survey`."""
 URBAN_LAP_VERTICES = ((152.0, 0.0), (152.0, 83.0), (5.0, 83.0), (0.0, 0.0))
-"""Corners of the block [m], turn 1 first, where the straights' extensions meet. SPEC's
+"""Corners of the block [m], turn 1 first, where the straights' extensions meet. A
 150 m x 81.1 m block gives 450 m with circular corners; the smoother corners here cut
 more, so the block grows by 2 m to keep the lap at 450 m, and its top side is 5 m shorter
 (turns 3 and 4 are 93.4 and 86.6 degrees) so that the straight into turn 1 is the longest."""
 URBAN_LAP_RADII = (9.2, 5.3, 7.5, 6.5)
-"""Smallest radius of each turn of the fitted spline, in driving order [m] (SPEC §2)."""
+"""Smallest radius of each turn of the fitted spline, in driving order [m] (docs/design.md §2.3)."""
 URBAN_LAP_DESIGN = ((9.46, 14.45), (5.48, 8.3), (7.79, 11.7), (6.62, 5.1))
 """Per turn: radius of the design centreline's arc [m] and length of each cosine ramp of
 curvature into and out of it [m]. The radii sit 1-5 % above :data:`URBAN_LAP_RADII`

@@ -1,4 +1,4 @@
-"""Plan throughput of the sampling planners at their default sizes (SPEC §8; a benchmark).
+"""Plan throughput of the sampling planners at default sizes (docs/design.md §12; a benchmark).
 
 :func:`time_plans` times the one-call plan kernel of GA-MPC (50 x 10 candidates, 20 steps of
 0.12 s, 40 model steps each) or MPPI (500 samples), and splits the time between the rollouts

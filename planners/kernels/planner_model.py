@@ -18,14 +18,13 @@ bounded by ``tests/unit/test_model_prediction.py``:
   RK4 is stable for |lambda| h <= 2.616 in every direction of the left half-plane, we keep
   2.5. A 0.06 s step needs 1 sub-step from 4 m/s up (the plant's rule: from 8 m/s), 8 at rest.
   Each candidate takes its own number of sub-steps: all take the first together, the few
-  that need more take the others in a smaller work array of their own. The initial GA
-  population has many candidates braking to rest: on one thread its evaluation took 0.96 ms
-  while the whole population idled through their sub-steps, 0.72 ms now (a later
-  generation: 0.24 ms). A candidate's trajectory is bit-identical to what it would be alone.
+  that need more take the others in a smaller work array of their own, so the passes cost
+  what the slow candidates need (the initial GA population has many braking to rest), not
+  the whole population. A candidate's trajectory is bit-identical to what it would be alone.
 
-Tried and rejected, measured on the cases of the prediction test: ROS2, the two-stage
-L-stable Rosenbrock method of order 2 with the same Jacobian, needs no sub-steps at all, but
-at 0.06 s it mispredicts y by up to 0.64 m over the 2.4 s horizon (RK4: 0.08 mm to 8 mm).
+RK4 with sub-steps was kept over an L-stable method without them (ROS2) for its prediction
+error. The design is docs/design.md §9; the measurements behind each choice, and what was
+tried and rejected, are in docs/tuning.md §4.
 
 | symbol | meaning                                                 | unit |
 |--------|---------------------------------------------------------|------|

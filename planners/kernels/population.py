@@ -47,7 +47,10 @@ from planners.kernels.planner_model import (
 )
 
 LOCKSTEP_CHUNK = 32
-"""Candidates per lockstep chunk at most: 50 candidates make two chunks, one per core."""
+"""Candidates per lockstep chunk at most: 50 candidates make two chunks, one per core [-].
+
+Timings behind the chunking are in docs/tuning.md §4.3.
+"""
 
 
 @njit(cache=True)
@@ -157,7 +160,7 @@ def evaluate_population(x0, inputs, first, v_ref, predictions, model_dt, n_sub, 
     n_chunks = max(-(-n_eval // LOCKSTEP_CHUNK), 1)
     # chunk c takes candidates first + c, first + c + n_chunks, ...: the slow ones (the GA's
     # random candidates, which often brake to rest) are the last rows, so contiguous chunks
-    # would load one thread more (gen 0 on 2 threads: 0.40 ms interleaved, 0.50 contiguous)
+    # would load one thread more (timings in docs/tuning.md §4.3)
     for c in prange(n_chunks):
         population_cost(x0, inputs[first + c::n_chunks], v_ref, predictions, model_dt, n_sub,
                         track, vp, tyre, cp, costs[first + c::n_chunks])

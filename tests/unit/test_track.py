@@ -37,7 +37,7 @@ def polyline_distances(curve: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.sqrt(((a + f[..., None] * ab - q[:, None]) ** 2).sum(axis=2)).min(axis=1)
 
 
-# --- validation (SPEC §9) ----------------------------------------------------------------
+# --- validation (docs/design.md §13) --------------------------------------------------------------
 
 @pytest.mark.parametrize(("field", "value"), [
     ("bound_low", 0.1), ("bound_low", 0.0), ("bound_high", -0.2), ("bound_high", 0.0),
@@ -216,7 +216,7 @@ def test_load_track_accepts_name_path_or_track(tmp_path, urban_lap):
         assert "urban_lap" in str(info.value)
 
 
-# --- the urban lap (SPEC §2) -------------------------------------------------------------------
+# --- the urban lap (docs/design.md §2.3) ----------------------------------------------------------
 
 def test_urban_lap_length_and_knot_count(urban_lap):
     assert urban_lap.length == pytest.approx(450.0, abs=10.0)
