@@ -1,11 +1,20 @@
 """ga-drive environment: the urban lap of Arrigoni et al. as a Gymnasium env.
 
-Importing this package registers ``GaDrive/UrbanLap-v0``; it has no other side effects.
+Importing this package registers ``GaDrive/UrbanLap-v0`` (single and batched entry points)
+and, unless ``NUMBA_THREADING_LAYER`` is set, selects numba's ``workqueue`` threading layer:
+the default OpenMP layer busy-waits, and on a machine whose cores are shared with other jobs
+its parallel kernels slow down by 10x or more (docs/tuning.md); workqueue threads sleep.
 """
 
 from __future__ import annotations
 
+import os
+
+import numba
 from gymnasium.envs.registration import register, registry
+
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "workqueue"
 
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.obstacles import EllipseObstacle
@@ -16,7 +25,8 @@ from ga_drive_env.vehicle import VehicleParams, default_vehicle
 ENV_ID = "GaDrive/UrbanLap-v0"
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="ga_drive_env.env:UrbanLapEnv")
+    register(id=ENV_ID, entry_point="ga_drive_env.env:UrbanLapEnv",
+             vector_entry_point="ga_drive_env.vector:UrbanLapVectorEnv")
 
 __all__ = [
     "ENV_ID",

@@ -31,3 +31,23 @@ def time_steps(make_env: Callable[[], gym.Env], n_steps: int = 20_000, seed: int
     elapsed = time.perf_counter() - start
     env.close()
     return n_steps / elapsed
+
+
+def time_vector_steps(make_vec: Callable[[], gym.vector.VectorEnv], n_steps: int = 200,
+                      seed: int = 0, warmup: int = 20) -> float:
+    """Car steps per second (batch steps times cars) of ``make_vec()`` under random actions.
+
+    Autoresets happen inside the timed steps, as in training.
+    """
+    env = make_vec()
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(50)]
+    env.reset(seed=seed)
+    for i in range(warmup):
+        env.step(actions[i % len(actions)])
+    start = time.perf_counter()
+    for i in range(n_steps):
+        env.step(actions[i % len(actions)])
+    elapsed = time.perf_counter() - start
+    env.close()
+    return n_steps * env.num_envs / elapsed

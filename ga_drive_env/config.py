@@ -2,31 +2,53 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 from typing import Any
 
 from ga_drive_env.action import ACTION_MODES
+from ga_drive_env.checks import check_bool, check_choice, check_int, check_real
 from ga_drive_env.obstacles import EllipseObstacle
+from ga_drive_env.reward import REWARD_MODES, RewardWeights
+from ga_drive_env.tracks.track import Track
+
+V_REF_MAX = 40.0
+"""Largest reference speed accepted [m/s]; the model and its tyres are not meant beyond."""
+MAX_LAPS = 100.0
+"""Largest number of laps of one episode [-]."""
+MAX_TIME_LIMIT = 100_000.0
+"""Largest time limit [s]."""
+MAX_OBSTACLES = 64
+"""Most obstacles one episode may hold [-]."""
+MAX_PREVIEW = 100
+"""Most curvature preview points [-]."""
+MAX_PREVIEW_SPACING = 50.0
+"""Largest spacing of the preview points [m]."""
+MAX_OBSTACLES_OBSERVED = 16
+"""Most obstacle blocks in the observation [-]."""
+MAX_OBSTACLE_RANGE = 500.0
+"""Largest obstacle observation range [m]."""
 
 
 @dataclass(frozen=True)
 class EnvConfig:
     """Options of the urban-lap env (``gym.make`` keywords of the same names).
 
-    ``None`` means "the scenario's default" for ``v_ref``, ``mu`` and ``obstacles``.
+    ``None`` means "the scenario's default" for ``v_ref``, ``mu`` and ``obstacles``. Every
+    field is checked at construction: a wrong type raises TypeError, a value out of range
+    ValueError, each naming the field, what is allowed and the value.
     """
 
     scenario: str = "lap"
     """One of ``ga_drive_env.scenarios.SCENARIO_NAMES``."""
     v_ref: float | None = None
-    """Reference speed [m/s], >= 0; the ego also starts at this speed."""
+    """Reference speed [m/s], in [0, V_REF_MAX]; the ego also starts at this speed."""
     mu: float | None = None
-    """Plant tyre-road friction [-], > 0; planners keep their own nominal 0.7."""
+    """Plant tyre-road friction [-], in (0, 2]; planners keep their own nominal 0.7."""
     track: Any = "urban_lap"
     """``"urban_lap"``, a path to a CSV of centreline points (x,y [m]), or a Track."""
     laps: float = 1.0
-    """Laps to drive before the episode is truncated as completed [-]."""
+    """Laps to drive before the episode is truncated as completed [-], in (0, MAX_LAPS]."""
     time_limit: float | None = None
     """Truncation time [s]; default: twice the lap time at v_ref plus 30 s."""
     obstacles: tuple[EllipseObstacle, ...] | None = None
@@ -45,47 +67,54 @@ class EnvConfig:
     """Obstacle blocks in the observation [-]."""
     obstacle_range: float = 50.0
     """Obstacles farther than this along the road are not observed [m]."""
-    progress_weight: float = 1.0
-    """Reward per metre of progress along the centreline [1/m]."""
-    cost_scale: float = 20.0 / 3.0
-    """Reward per unit of the paper's stage cost times dt [-].
-
-    Progress pays 1 per metre and the stage cost holds (w4 / 2) (V_x - v_ref)^2, so the
-    reward-optimal cruise is v_ref + 1 / (cost_scale * w4) = v_ref + 5 m/s with w4 = 0.03:
-    the progress term keeps an agent from learning to stop, the cost term from racing.
-    20 / 3 keeps the tracking part of the reward the shipped PPO policy was trained with
-    (2 times the weights before they were scaled by 0.3); its soft-constraint part is now
-    3.3 times larger (``planners/rl/data/ppo_urban_lap/README.md``)."""
-    terminal_penalty: float = 50.0
-    """Reward subtracted on collision, leaving the road or losing control [-]."""
+    reward: str = "shaped"
+    """``"shaped"``: bounded terms an RL agent learns from; ``"paper_cost"``: progress minus
+    the paper's stage cost (:mod:`ga_drive_env.kernels.reward`)."""
+    reward_weights: RewardWeights = field(default_factory=RewardWeights)
+    """Weights and scales of the reward terms."""
 
     def __post_init__(self) -> None:
-        def fail(name: str, allowed: str, value: object) -> None:
-            raise ValueError(f"EnvConfig.{name} must be {allowed}, got {value!r}")
-
-        if self.v_ref is not None and not (math.isfinite(self.v_ref) and self.v_ref >= 0):
-            fail("v_ref", "a finite speed >= 0 m/s", self.v_ref)
-        if self.mu is not None and not (math.isfinite(self.mu) and 0 < self.mu <= 2):
-            fail("mu", "in (0, 2]", self.mu)
-        if not (math.isfinite(self.laps) and self.laps > 0):
-            fail("laps", "> 0", self.laps)
-        if self.time_limit is not None and not self.time_limit > 0:
-            fail("time_limit", "> 0 s", self.time_limit)
-        if self.v_ref_range is not None and not (
-                len(self.v_ref_range) == 2 and 0 <= self.v_ref_range[0] <= self.v_ref_range[1]
-                and math.isfinite(self.v_ref_range[1])):
-            fail("v_ref_range", "(low, high) with 0 <= low <= high", self.v_ref_range)
-        if self.action_mode not in ACTION_MODES:
-            fail("action_mode", f"one of {ACTION_MODES}", self.action_mode)
-        if self.n_preview < 0 or self.n_obstacles_observed < 0:
-            fail("n_preview/n_obstacles_observed", ">= 0", (self.n_preview,
-                                                           self.n_obstacles_observed))
-        for name in ("preview_spacing", "obstacle_range"):
-            if not getattr(self, name) > 0:
-                fail(name, "> 0 m", getattr(self, name))
-        for name in ("progress_weight", "cost_scale", "terminal_penalty"):
-            if not getattr(self, name) >= 0:
-                fail(name, ">= 0", getattr(self, name))
-        if self.obstacles is not None and not all(
-                isinstance(o, EllipseObstacle) for o in self.obstacles):
-            fail("obstacles", "a sequence of EllipseObstacle", self.obstacles)
+        owner = "EnvConfig"
+        if not isinstance(self.scenario, str):
+            raise TypeError(f"{owner}.scenario must be a str, got {self.scenario!r}")
+        if self.v_ref is not None:
+            check_real(owner, "v_ref", self.v_ref, 0.0, V_REF_MAX)
+        if self.mu is not None:
+            check_real(owner, "mu", self.mu, 0.0, 2.0, low_open=True)
+        if not isinstance(self.track, (str, os.PathLike, Track)):
+            raise TypeError(f"{owner}.track must be 'urban_lap', a CSV path or a Track, "
+                            f"got {self.track!r}")
+        check_real(owner, "laps", self.laps, 0.0, MAX_LAPS, low_open=True)
+        if self.time_limit is not None:
+            check_real(owner, "time_limit", self.time_limit, 0.0, MAX_TIME_LIMIT,
+                       low_open=True)
+        if self.obstacles is not None:
+            if not isinstance(self.obstacles, (tuple, list)):
+                raise TypeError(f"{owner}.obstacles must be a tuple of EllipseObstacle, "
+                                f"got {self.obstacles!r}")
+            if len(self.obstacles) > MAX_OBSTACLES:
+                raise ValueError(f"{owner}.obstacles must hold at most {MAX_OBSTACLES}, "
+                                 f"got {len(self.obstacles)}")
+            for i, ob in enumerate(self.obstacles):
+                if not isinstance(ob, EllipseObstacle):
+                    raise TypeError(f"{owner}.obstacles[{i}] must be an EllipseObstacle, "
+                                    f"got {ob!r}")
+        check_choice(owner, "action_mode", self.action_mode, ACTION_MODES)
+        check_bool(owner, "randomize", self.randomize)
+        if self.v_ref_range is not None:
+            if not isinstance(self.v_ref_range, (tuple, list)) or len(self.v_ref_range) != 2:
+                raise TypeError(f"{owner}.v_ref_range must be (low, high), "
+                                f"got {self.v_ref_range!r}")
+            low = check_real(owner, "v_ref_range[0]", self.v_ref_range[0], 0.0, V_REF_MAX)
+            check_real(owner, "v_ref_range[1]", self.v_ref_range[1], low, V_REF_MAX)
+        check_int(owner, "n_preview", self.n_preview, 0, MAX_PREVIEW)
+        check_real(owner, "preview_spacing", self.preview_spacing, 0.0, MAX_PREVIEW_SPACING,
+                   low_open=True)
+        check_int(owner, "n_obstacles_observed", self.n_obstacles_observed, 0,
+                  MAX_OBSTACLES_OBSERVED)
+        check_real(owner, "obstacle_range", self.obstacle_range, 0.0, MAX_OBSTACLE_RANGE,
+                   low_open=True)
+        check_choice(owner, "reward", self.reward, REWARD_MODES)
+        if not isinstance(self.reward_weights, RewardWeights):
+            raise TypeError(f"{owner}.reward_weights must be a RewardWeights, "
+                            f"got {self.reward_weights!r}")

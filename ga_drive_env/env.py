@@ -10,18 +10,21 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ga_drive_env.action import MODE_ABSOLUTE, MODE_RATE, input_rates
+from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
+from ga_drive_env.cost import CostWeights
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
+from ga_drive_env.kernels.episode import END_NAMES, LAP_COMPLETE, StepParams, env_step
 from ga_drive_env.kernels.obstacles import IO_S
-from ga_drive_env.kernels.step import STATUS_NAMES, control_step, make_work
+from ga_drive_env.kernels.reward import NR
+from ga_drive_env.kernels.step import make_work
 from ga_drive_env.observation import build_observation, observation_space
 from ga_drive_env.obstacles import as_array, check_on_track
-from ga_drive_env.reward import RewardModel
+from ga_drive_env.reward import terms_dict
 from ga_drive_env.scenarios import get_scenario
-from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y, NX
+from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y, NX
 from ga_drive_env.tracks.track import load_track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
 
@@ -30,6 +33,8 @@ CONTROL_PERIOD = 0.05
 PLANT_STEP = 0.01
 """Plant integration step [s] (paper: 'Vehicle's Dynamic' at 0.01 s)."""
 
+BEFORE_RESET = "before reset"
+"""Marks an env that has not been reset yet (``step`` refuses to run)."""
 
 class UrbanLapEnv(gym.Env):
     """Closed urban lap with a Pacejka single-track car (Arrigoni et al.'s test scene).
@@ -51,9 +56,23 @@ class UrbanLapEnv(gym.Env):
     (:class:`ga_drive_env.info.StepInfo`).
 
     ## Reward
-    ``progress_weight * ds - cost_scale * L_stage * dt`` with the paper's stage cost (eq:GA_cost1
-    terms, the same weights as GA-MPC's), minus ``terminal_penalty`` on termination. The terms
-    are in ``info["reward_terms"]``.
+    ``reward="shaped"`` (default): bounded per-step terms, each at most its weight in
+    ``reward_weights`` (:class:`ga_drive_env.reward.RewardWeights`):
+
+    | term     | per step                                                              |
+    |----------|-----------------------------------------------------------------------|
+    | progress | +1 for covering v_ref * dt along the road (clipped to [-1, 1])         |
+    | speed    | -0.5 min(((V_x - v_ref) / v_ref)^2, 1)                                 |
+    | lateral  | -0.2 min((y / b)^2, 1), and up to -1 more over the last quarter to b   |
+    | obstacle | -0.3 (1 - gap / 1.5 m)^2 within 1.5 m of an obstacle                   |
+    | comfort  | -0.05 ((u_1 / u_1max)^2 + (u_2 / u_2max)^2) / 2                        |
+    | terminal | -30 on collision, leaving the road or losing control                   |
+
+    (b the lateral bound b_yh or -b_yl on the ego's side; exact formulas in
+    :mod:`ga_drive_env.kernels.reward`). ``reward="paper_cost"``: metres of progress minus
+    ``paper_cost_scale`` times the paper's stage cost, and the terminal term. In both modes
+    the paper's stage cost (eq:GA_cost1, GA-MPC's weights) is ``info["stage_cost"]`` and the
+    terms are in ``info["reward_terms"]``.
 
     ## Starting state
     On the centreline at the scenario's start abscissa, heading along the road, at ``v_ref``,
@@ -64,7 +83,8 @@ class UrbanLapEnv(gym.Env):
     Terminated on ``collision`` (accurate ellipse gap < 0), ``off_road`` (|y| beyond half the
     road width) or ``loss_of_control`` (heading error > 90 deg, sideslip > 45 deg, or a
     non-finite plant state). Truncated on ``lap_complete`` (``laps`` driven) or ``time_limit``.
-    ``info["termination"]`` says which.
+    ``info["termination"]`` says which. ``step`` after the end (or before the first
+    ``reset``) raises RuntimeError; an obstacle overlapping the ego at reset raises ValueError.
 
     ## Arguments
     ``render_mode`` ("rgb_array" or "human") and every field of
@@ -97,12 +117,18 @@ class UrbanLapEnv(gym.Env):
                      else self.config.obstacles)
         check_on_track(obstacles, self.track.length, self.track.road_width)
         self._obstacles_t0 = as_array(obstacles)
+        self._obstacle_labels = [o.label for o in obstacles]
+        self._ended: str | None = BEFORE_RESET  # why the episode ended; None while it runs
         self.dt = CONTROL_PERIOD
         self._table = self.track.table()
         self._xy = self.track.position(np.linspace(0.0, self.track.length,
                                                    self._table.theta.shape[0]))
         self._xy.setflags(write=False)
-        self._reward = RewardModel(self.config, self.nominal_vehicle, self.track)
+        bounds = (self.track.bound_low, self.track.bound_high)
+        self._cost = CostWeights().kernel(self.nominal_vehicle, bounds)
+        self._reward = self.config.reward_weights.kernel(
+            self.config.reward, bounds, self.nominal_vehicle.ddelta_max,
+            self.nominal_vehicle.dtau_max)
         self.time_limit = self._time_limit()
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
@@ -111,8 +137,16 @@ class UrbanLapEnv(gym.Env):
         self._state = np.zeros(NX)
         self._work = make_work()
         self._u = np.zeros(2)
-        self._mode = MODE_RATE if self.config.action_mode == "rate" else MODE_ABSOLUTE
-        self._n_sub = int(round(CONTROL_PERIOD / PLANT_STEP))
+        cfg = self.config
+        self._step_params = StepParams(
+            mode=ACTION_MODES.index(cfg.action_mode), plant_dt=PLANT_STEP,
+            n_sub=int(round(CONTROL_PERIOD / PLANT_STEP)), period=CONTROL_PERIOD,
+            half_width=0.5 * self.track.road_width, lap_distance=cfg.laps * self.track.length,
+            ego_a=self.nominal_vehicle.semi_axes[0], ego_b=self.nominal_vehicle.semi_axes[1],
+            preview_spacing=float(cfg.preview_spacing), n_preview=int(cfg.n_preview),
+            n_obstacles_observed=int(cfg.n_obstacles_observed),
+            obstacle_range=float(cfg.obstacle_range))
+        self._terms = np.zeros(NR)
         self._obstacles = self._obstacles_t0.copy()
         self._start_obstacles = self._obstacles_t0.copy()
         self._gaps = np.empty(len(obstacles))
@@ -132,7 +166,14 @@ class UrbanLapEnv(gym.Env):
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Start an episode; the same seed gives the same episode."""
+        """Start an episode; the same seed gives the same episode.
+
+        ``options`` takes no keys (an unknown key raises ValueError rather than being
+        ignored); the episode's settings are the env's options.
+        """
+        if options:
+            raise ValueError(f"reset options are not supported, got {sorted(options)}; "
+                             "set scenario, v_ref, mu, ... when making the env")
         super().reset(seed=seed)
         rng = self.np_random
         if self.config.v_ref_range is not None:
@@ -165,8 +206,15 @@ class UrbanLapEnv(gym.Env):
         self._trail = []
         ego_clearances(self._state, self._obstacles, self._xy, self._table,
                        *self.nominal_vehicle.semi_axes, self._gaps)
+        if self._gaps.size and self._gaps.min() < 0.0:
+            j = int(np.argmin(self._gaps))
+            raise ValueError(f"obstacle {j} ({self._obstacle_labels[j]}) overlaps the ego at "
+                             f"its start (s = {s0:.1f} m, gap {self._gaps[j]:.2f} m): move the "
+                             "obstacle or the start")
+        self._ended = None
         self._observe()
-        info = self._info(None, {}, np.zeros(2), 0.0)
+        self._terms[:] = 0.0
+        info = self._info(None, terms_dict(self._terms), np.zeros(2), 0.0)
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), info
@@ -179,42 +227,34 @@ class UrbanLapEnv(gym.Env):
         a0, a1 = float(a[0]), float(a[1])
         if not (math.isfinite(a0) and math.isfinite(a1)):
             raise ValueError(f"action must be finite, got {[a0, a1]}")
-        x = self._state
-        plant = self._plant.kernel()
-        input_rates(a0, a1, self._mode, x[IX_DELTA], x[IX_TAU], self.dt, plant, self._u)
-        s_before = x[IX_S]
+        if self._ended is not None:
+            when = "before reset()" if self._ended == BEFORE_RESET else \
+                f"after the episode ended ({self._ended})"
+            raise RuntimeError(f"step() called {when}; call reset() first")
         self._time += self.dt
         self._steps += 1
-        step_cost, status = control_step(
-            x, self._u, PLANT_STEP, self._n_sub, self._table, plant, self._work,
-            self._start_obstacles, self._time, self._obstacles, self._xy,
-            *self.nominal_vehicle.semi_axes, self._gaps, self._reward.cost, self.v_ref,
-            self.dt, 0.5 * self.track.road_width)
-        self._observe()
-        reason = STATUS_NAMES[status]
-        terminated = reason is not None
-        truncated = False
-        if not terminated:
-            if x[IX_S] - self._start_s >= self.config.laps * self.track.length:
-                reason, truncated = "lap_complete", True
-            elif self._time >= self.time_limit - 1e-9:
-                reason, truncated = "time_limit", True
-        terms = self._reward.terms(float(x[IX_S] - s_before), step_cost, terminated)
-        reward = terms["progress"] + terms["cost"] + terms["terminal"]
+        step_cost, end, reward = env_step(
+            a0, a1, self._state, self._u, self._work, self._start_obstacles, self._time,
+            self._obstacles, self._gaps, self.v_ref, self._start_s, self.time_limit,
+            self._table, self._xy, self._plant.kernel(), self._cost, self._reward,
+            self._step_params, self._obs, self._terms)
+        reason = END_NAMES[end]
+        self._ended = reason
+        terminated = 0 < end < LAP_COMPLETE
+        truncated = end >= LAP_COMPLETE
         if self.render_mode is not None:
-            self._trail.append(self.track.to_global(x[IX_S], x[IX_Y]))
+            self._trail.append(self.track.to_global(self._state[IX_S], self._state[IX_Y]))
             if self.render_mode == "human":
                 self.render()
-        info = self._info(reason, terms, self._u, step_cost)
-        return self._obs.copy(), reward, terminated, truncated, info
+        info = self._info(reason, terms_dict(self._terms), self._u, step_cost)
+        return self._obs.copy(), float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------------ pieces
     def _observe(self) -> None:
-        cfg = self.config
+        sp = self._step_params
         build_observation(self._state, self.v_ref, self._obstacles, self._table,
-                          self._plant.kernel(), 0.5 * self.track.road_width,
-                          cfg.preview_spacing, cfg.n_preview, cfg.n_obstacles_observed,
-                          cfg.obstacle_range, self._obs)
+                          self._plant.kernel(), sp.half_width, sp.preview_spacing, sp.n_preview,
+                          sp.n_obstacles_observed, sp.obstacle_range, self._obs)
 
     def _info(self, reason: str | None, terms: dict[str, float], u: np.ndarray,
               stage_cost: float) -> StepInfo:

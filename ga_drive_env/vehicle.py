@@ -1,4 +1,4 @@
-"""Vehicle parameters of the Pacejka single-track model (SPEC §3), SI units.
+"""Vehicle parameters of the Pacejka single-track model (docs/design.md §3), SI units.
 
 The paper gives no numbers; these defaults describe a 4.0 m x 1.9 m subcompact. With them,
 8 m/s and delta = 0.5 rad settle on a circle of about 5.3 m, and the tyres saturate at
@@ -11,32 +11,11 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+
+from ga_drive_env.kernels.vehicle import VehicleKernelParams
 
 GRAVITY = 9.81
 """Gravitational acceleration [m/s^2]."""
-
-
-class VehicleKernelParams(NamedTuple):
-    """Flat, numba-friendly copy of :class:`VehicleParams` (SI units, see there)."""
-
-    m: float
-    j: float
-    l_f: float
-    l_r: float
-    r_r: float
-    c_aero: float
-    eps0: float
-    fz: float
-    b: float
-    c: float
-    e: float
-    mu: float
-    delta_max: float
-    tau_min: float
-    tau_max: float
-    ddelta_max: float
-    dtau_max: float
 
 
 @dataclass(frozen=True)
@@ -142,5 +121,5 @@ class VehicleParams:
 
 
 def default_vehicle() -> VehicleParams:
-    """The SPEC §3 subcompact with the planner's nominal dry friction mu = 0.7."""
+    """The subcompact of docs/design.md §3.2 with the planner's nominal dry friction mu = 0.7."""
     return VehicleParams()

@@ -1,6 +1,6 @@
 """One env control period in one kernel call: plant, obstacles, clearances, cost, status.
 
-Fusing the pieces keeps Python out of the env's hot loop (SPEC §8: the env must step far
+Fusing the pieces keeps Python out of the env's hot loop (docs/design.md §12: the env must step far
 faster than highway-env); each piece is a kernel of its own module.
 
 Status codes returned by :func:`control_step`:

@@ -25,6 +25,7 @@ Where we add to the paper (each only matters where the paper's model is undefine
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from numba import njit
 
@@ -50,6 +51,36 @@ MIN_FRAME_SCALE = 0.1
 """Lower guard on 1 - kappa * y in s_dot [-]."""
 RK4_STABLE_STEP = 2.5
 """Largest |lambda| dt kept for explicit RK4 (its real-axis limit is 2.785) [-]."""
+
+
+class VehicleKernelParams(NamedTuple):
+    """Flat, numba-friendly copy of :class:`VehicleParams` (SI units, see there)."""
+
+    m: float
+    j: float
+    l_f: float
+    l_r: float
+    r_r: float
+    c_aero: float
+    eps0: float
+    fz: float
+    b: float
+    c: float
+    e: float
+    mu: float
+    delta_max: float
+    tau_min: float
+    tau_max: float
+    ddelta_max: float
+    dtau_max: float
+
+
+@njit(cache=True)
+def with_friction(p, mu):
+    """``p`` with the tyre-road friction ``mu`` [-] (the batched env's sub-envs differ in it)."""
+    return VehicleKernelParams(p.m, p.j, p.l_f, p.l_r, p.r_r, p.c_aero, p.eps0, p.fz, p.b, p.c,
+                               p.e, mu, p.delta_max, p.tau_min, p.tau_max, p.ddelta_max,
+                               p.dtau_max)
 
 
 @njit(cache=True, inline="always")
@@ -192,8 +223,8 @@ def integrate(x, u, dt, n_sub, track, p, out, work):
     """Advance ``x`` by ``n_sub`` RK4 steps of ``dt`` [s] (more where stiffness requires).
 
     Each nominal step is split into ``n_stable_substeps`` equal parts when the speed is low
-    enough for explicit RK4 to be unstable at ``dt``; at the SPEC's 0.01 s plant step this
-    only happens below about 1 m/s.
+    enough for explicit RK4 to be unstable at ``dt``; at the plant's 0.01 s step
+    (docs/design.md §3.4) this only happens below about 1 m/s.
 
     Args:
         x: (NX,) state at the start.

@@ -1,6 +1,7 @@
-"""Benchmarks (SPEC §8): env steps/s against highway-env, and planner plans/s.
+"""Benchmarks (docs/design.md §12): env steps/s against highway-env, and planner plans/s.
 
 ga-drive-benchmark env        # UrbanLap-v0 and highway-env racetrack-v0, same run
+ga-drive-benchmark vec        # the batched env at N = 1, 16, 64, 256 against the single env
 ga-drive-benchmark planner    # GA-MPC and MPPI plans/s, both cores and one core
 """
 
@@ -16,7 +17,10 @@ from pathlib import Path
 import gymnasium as gym
 
 import ga_drive_env
-from ga_drive_env.benchmark import time_steps
+from ga_drive_env.benchmark import time_steps, time_vector_steps
+
+VEC_SIZES = (1, 16, 64, 256)
+"""Batch sizes timed by ``ga-drive-benchmark vec``."""
 
 
 def bench_env(n_steps: int, highway_steps: int) -> dict:
@@ -36,6 +40,24 @@ def bench_env(n_steps: int, highway_steps: int) -> dict:
     return out
 
 
+def bench_vec(n_steps: int, sizes: Sequence[int] = VEC_SIZES) -> dict:
+    """Car steps/s of the batched env at each size and of the single env, in the same run.
+
+    Traffic scenario, random actions; each batch size runs about ``n_steps`` car steps (at
+    least 20 batch steps).
+    """
+    single = time_steps(lambda: gym.make(ga_drive_env.ENV_ID, scenario="traffic"), n_steps)
+    rows = []
+    for n in sizes:
+        rate = time_vector_steps(
+            lambda n=n: gym.make_vec(ga_drive_env.ENV_ID, num_envs=n,
+                                     vectorization_mode="vector_entry_point",
+                                     scenario="traffic"),
+            max(20, n_steps // n))
+        rows.append({"num_envs": n, "steps_per_s": rate, "ratio": rate / single})
+    return {"single_steps_per_s": single, "vector": rows}
+
+
 def bench_planner(n_plans: int) -> list[dict]:
     """Plans/s of GA-MPC and MPPI at default sizes, on all cores and on one core."""
     from planners.evaluation.timing import PLANNERS, time_plans
@@ -51,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; prints a table and writes JSON with ``--json``."""
     p = argparse.ArgumentParser(prog="ga-drive-benchmark", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "planner"])
+    p.add_argument("what", choices=["env", "vec", "planner"])
     p.add_argument("--steps", type=int, default=20_000, help="UrbanLap steps to time")
     p.add_argument("--highway-steps", type=int, default=300, help="racetrack-v0 steps to time")
     p.add_argument("--plans", type=int, default=200, help="plans to time per planner")
@@ -65,6 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"ratio           {result['ratio']:12.0f} x")
         else:
             print("racetrack-v0    highway-env not installed")
+    elif args.what == "vec":
+        result = bench_vec(args.steps)
+        print(f"{'env':24s} {'steps/s':>10s} {'x single':>9s}")
+        print(f"{'gym.make (single)':24s} {result['single_steps_per_s']:10.0f} {1.0:9.1f}")
+        for row in result["vector"]:
+            print(f"{'make_vec N = ' + str(row['num_envs']):24s} {row['steps_per_s']:10.0f} "
+                  f"{row['ratio']:9.1f}")
     else:
         result = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
                   "planners": bench_planner(args.plans)}

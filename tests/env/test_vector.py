@@ -1,0 +1,105 @@
+"""The batched env: Gymnasium's VectorEnv contract and bit-identity with the single env."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import ga_drive_env  # noqa: F401  (registers the env)
+from ga_drive_env.vector import UrbanLapVectorEnv
+
+ENV_ID = "GaDrive/UrbanLap-v0"
+CARS = (
+    {"scenario": "traffic"},
+    {"scenario": "parked", "mu": 0.4, "randomize": True},
+    {"scenario": "lap", "randomize": True, "v_ref_range": (3.0, 10.0)},
+)
+SHORT = 6.0
+"""Time limit [s] that makes episodes end (and autoreset) inside a few hundred steps."""
+
+
+def make_vec(**kwargs) -> UrbanLapVectorEnv:
+    return gym.make_vec(ENV_ID, num_envs=len(CARS), vectorization_mode="vector_entry_point",
+                        per_env=CARS, time_limit=SHORT, **kwargs)
+
+
+def same_info(single: dict, batched: dict) -> bool:
+    arrays = ("state", "obstacles", "clearances", "input")
+    scalars = ("v_ref", "time", "progress", "min_clearance", "stage_cost", "termination")
+    return (all(np.array_equal(np.asarray(single[k]), batched[k]) for k in arrays)
+            and all(single[k] == batched[k] for k in scalars)
+            and single["reward_terms"] == batched["reward_terms"])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_each_car_is_the_single_env_bit_for_bit_across_autoresets(seed):
+    venv = make_vec()
+    singles = [gym.make(ENV_ID, time_limit=SHORT, **car) for car in CARS]
+    rng = np.random.default_rng(seed)
+    obs, _ = venv.reset(seed=seed)
+    for i, env in enumerate(singles):
+        assert np.array_equal(env.reset(seed=seed + i)[0], obs[i])
+    pending = [False] * len(CARS)
+    resets = 0
+    for _ in range(500):
+        actions = rng.uniform(-1.0, 1.0, (len(CARS), 2)).astype(np.float32)
+        obs, rewards, terminated, truncated, info = venv.step(actions)
+        sub = venv.sub_infos(info, range(len(CARS)))
+        for i, env in enumerate(singles):
+            if pending[i]:  # NEXT_STEP: the step after an end is the reset
+                o, s_info = env.reset()
+                r, te, tr = 0.0, False, False
+                resets += 1
+            else:
+                o, r, te, tr, s_info = env.step(actions[i])
+            pending[i] = te or tr
+            assert np.array_equal(o, obs[i])
+            assert (r, te, tr) == (rewards[i], terminated[i], truncated[i])
+            assert same_info(s_info, sub[i])
+    assert resets >= len(CARS)  # the test crossed autoresets of every car
+
+
+def test_same_step_autoreset_returns_the_new_episode_and_the_final_one_in_info():
+    venv = make_vec(autoreset_mode=AutoresetMode.SAME_STEP)
+    venv.reset(seed=0)
+    ended = False
+    for _ in range(400):
+        obs, _, terminated, truncated, info = venv.step(np.zeros((len(CARS), 2), np.float32))
+        done = terminated | truncated
+        if done.any():
+            i = int(np.flatnonzero(done)[0])
+            assert info["_final_obs"][i] and info["final_obs"][i].shape == obs[i].shape
+            assert not np.array_equal(info["final_obs"][i], obs[i])
+            final = info["final_info"][0]
+            assert final["termination"] in ("collision", "off_road", "loss_of_control",
+                                            "lap_complete", "time_limit")
+            assert info["time"][i] == 0.0 and info["termination"][i] is None
+            ended = True
+            break
+    assert ended
+
+
+def test_spaces_and_checks():
+    venv = make_vec()
+    assert venv.observation_space.shape == (len(CARS), *venv.single_observation_space.shape)
+    obs, info = venv.reset(seed=3)
+    assert venv.observation_space.contains(obs)
+    assert info["_state"].all() and info["state"].shape == (len(CARS), 8)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.full((len(CARS), 2), np.nan))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"num_envs": 0}, "num_envs"),
+    ({"num_envs": 2, "per_env": [{}]}, "per_env"),
+    ({"num_envs": 2, "per_env": [{}, {"action_mode": "absolute"}]}, "action_mode"),
+    ({"num_envs": 2, "per_env": [{}, {"n_preview": 3}]}, "n_preview"),
+    ({"num_envs": 1, "autoreset_mode": "sometimes"}, "autoreset_mode"),
+])
+def test_bad_batches_are_refused_naming_the_field(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        UrbanLapVectorEnv(**kwargs)
