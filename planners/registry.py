@@ -75,7 +75,7 @@ def _pure_pursuit(context: PolicyContext, config: Any) -> Policy:
 
 
 def _shipped_ppo(context: PolicyContext, config: Any) -> Policy:
-    from planners.rl.sb3 import Sb3Policy, shipped_model_path
+    from planners.rl.policy import Sb3Policy, shipped_model_path
 
     return Sb3Policy.load(shipped_model_path(), context, algorithm="ppo")
 
@@ -239,6 +239,6 @@ def make_policy(name: str, context: PolicyContext, **options: Any) -> Policy:
     config = policy_config(spec, **options)
     if spec.path is None:
         return POLICIES[spec.name].build(context, config)
-    from planners.rl.sb3 import Sb3Policy
+    from planners.rl.policy import Sb3Policy
 
     return Sb3Policy.load(spec.path, context, algorithm=spec.name)

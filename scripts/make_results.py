@@ -41,7 +41,7 @@ def available_policies() -> tuple[str, ...]:
     try:
         import stable_baselines3  # noqa: F401
 
-        from planners.rl.sb3 import shipped_model_path
+        from planners.rl.policy import shipped_model_path
 
         if shipped_model_path().exists():
             names.append("ppo")

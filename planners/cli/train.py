@@ -1,54 +1,92 @@
-"""Train PPO (default) or SAC on GaDrive/UrbanLap-v0 over a scenario mix.
+"""Train PPO (default) or SAC on the batched GaDrive/UrbanLap-v0 env.
 
-ga-drive-train --timesteps 1000000 --out results/train_ppo
-ga-drive-train --algorithm sac --timesteps 200000 --n-envs 1
+ga-drive-train --timesteps 6000000 --out results/train_ppo
+ga-drive-train --seeds 0 1 2 --workers 2 --out results/train_seeds   # one run per seed
+ga-drive-train --algorithm sac --timesteps 300000 --n-envs 4 --out results/train_sac
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shlex
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from planners.rl.sb3 import TrainConfig, train
+from planners.rl.train import TrainConfig
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line; defaults are :class:`~planners.rl.train.TrainConfig`'s."""
+    d = TrainConfig()
+    p = argparse.ArgumentParser(prog="ga-drive-train", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--algorithm", choices=["ppo", "sac"], default=d.algorithm)
+    p.add_argument("--timesteps", type=int, default=d.total_timesteps,
+                   help=f"environment steps, all cars together (default {d.total_timesteps})")
+    p.add_argument("--n-envs", type=int, default=d.n_envs, help="cars of the batched env")
+    p.add_argument("--scenarios", nargs="+", default=list(d.scenarios),
+                   help="scenario of each car, cycled ('course': the training obstacle course)")
+    p.add_argument("--mus", nargs="+", type=float, default=list(d.mus),
+                   help="plant friction of each car, cycled")
+    p.add_argument("--v-ref-range", nargs=2, type=float, default=list(d.v_ref_range))
+    p.add_argument("--action-mode", choices=["rate", "absolute"], default=d.action_mode)
+    p.add_argument("--reward", choices=["shaped", "paper_cost"], default=d.reward)
+    p.add_argument("--seed", type=int, default=d.seed, help="seed of one run")
+    p.add_argument("--seeds", nargs="+", type=int,
+                   help="one run per seed, each in OUT/seed<N>, and a summary of the seeds")
+    p.add_argument("--workers", type=int, default=1, help="runs in parallel with --seeds")
+    p.add_argument("--eval-freq", type=int, default=d.eval_freq)
+    p.add_argument("--n-steps", type=int, default=d.n_steps, help="PPO rollout per car")
+    p.add_argument("--batch-size", type=int, default=d.batch_size)
+    p.add_argument("--out", default=d.out, help="output folder (must not exist)")
+    p.add_argument("--overwrite", action="store_true", help="write into an existing --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
-    defaults = TrainConfig()
-    p = argparse.ArgumentParser(prog="ga-drive-train", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--algorithm", choices=["ppo", "sac"], default=defaults.algorithm)
-    p.add_argument("--timesteps", type=int, default=defaults.total_timesteps)
-    p.add_argument("--n-envs", type=int, default=defaults.n_envs)
-    p.add_argument("--vec-env", choices=["dummy", "subproc"], default=defaults.vec_env)
-    p.add_argument("--scenarios", nargs="+", default=list(defaults.scenarios))
-    p.add_argument("--v-ref-range", nargs=2, type=float, default=list(defaults.v_ref_range))
-    p.add_argument("--action-mode", choices=["rate", "absolute"], default=defaults.action_mode)
-    p.add_argument("--seed", type=int, default=defaults.seed)
-    p.add_argument("--eval-freq", type=int, default=defaults.eval_freq)
-    p.add_argument("--n-eval-episodes", type=int, default=defaults.n_eval_episodes)
-    p.add_argument("--checkpoint-freq", type=int, default=defaults.checkpoint_freq)
-    p.add_argument("--n-steps", type=int, default=defaults.n_steps, help="PPO rollout per env")
-    p.add_argument("--out", default=defaults.out)
-    p.add_argument("--quiet", action="store_true")
+    p = build_parser()
     args = p.parse_args(argv)
     command = "ga-drive-train " + shlex.join(sys.argv[1:] if argv is None else list(argv))
     try:
         cfg = TrainConfig(algorithm=args.algorithm, total_timesteps=args.timesteps,
-                          n_envs=args.n_envs, vec_env=args.vec_env,
-                          scenarios=tuple(args.scenarios), v_ref_range=tuple(args.v_ref_range),
-                          action_mode=args.action_mode, seed=args.seed, eval_freq=args.eval_freq,
-                          n_eval_episodes=args.n_eval_episodes,
-                          checkpoint_freq=args.checkpoint_freq, n_steps=args.n_steps,
-                          out=args.out, extra={"command": command})
-    except ValueError as err:
+                          n_envs=args.n_envs, scenarios=tuple(args.scenarios),
+                          mus=tuple(args.mus), v_ref_range=tuple(args.v_ref_range),
+                          action_mode=args.action_mode, reward=args.reward, seed=args.seed,
+                          eval_freq=args.eval_freq, n_steps=args.n_steps,
+                          batch_size=args.batch_size, out=args.out,
+                          extra={"command": command})
+        seeds = [args.seed] if args.seeds is None else args.seeds
+        runs = [dataclasses.replace(cfg, seed=s, out=str(Path(args.out) / f"seed{s}"))
+                for s in seeds] if args.seeds is not None else [cfg]
+    except (TypeError, ValueError) as err:
         p.error(str(err))
-    result = train(cfg, progress=not args.quiet)
-    print(f"trained {result.timesteps} steps in {result.wall_time_s:.0f} s "
-          f"({result.steps_per_s:.0f} steps/s); best model: {result.best_model}")
-    return 0
+    if args.workers < 1:
+        p.error(f"--workers must be >= 1, got {args.workers}")
+    if Path(args.out).exists() and not args.overwrite:
+        p.error(f"--out {args.out} exists; choose a new folder or pass --overwrite")
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError:
+        p.exit(2, "ga-drive-train needs the 'rl' extra: pip install torch==2.13.0 && "
+                  "pip install -e '.[rl]'\n")
+    from planners.rl.study import train_runs
+
+    results = train_runs(runs, workers=args.workers, progress=not args.quiet)
+    if results.interrupted:
+        print(f"interrupted: {len(results)} of {len(runs)} runs finished", file=sys.stderr)
+    for r in results:
+        print(f"{r.out}: {r.timesteps} steps in {r.wall_time_s:.0f} s "
+              f"({r.steps_per_s:.0f} steps/s); best model {r.best_model}")
+    if args.seeds is not None and results:
+        from planners.rl.study import seed_summary
+
+        print(seed_summary(results, Path(args.out)))
+    return 130 if results.interrupted else 0
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Training progress for :func:`planners.rl.sb3.train`: a tqdm bar and the learning-curve figure.
+"""Training progress for :func:`planners.rl.train.train`: a tqdm bar and learning-curve figures.
 
 Imported only while training (it needs stable-baselines3 at import time).
 """
@@ -70,5 +70,29 @@ def plot_learning_curve(monitor_dir: Path, evaluations: Path, out: Path) -> Path
     ax.set_ylabel("episode return")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=8)
+    fig.savefig(out, bbox_inches="tight")
+    return out
+
+
+def plot_seed_curves(runs: list[Path], out: Path) -> Path:
+    """Periodic evaluation return against steps: mean over runs and the min-max band."""
+    from matplotlib.figure import Figure
+
+    curves = [np.load(run / "evaluations.npz") for run in runs
+              if (run / "evaluations.npz").exists()]
+    fig = Figure(figsize=(8, 4), dpi=110)
+    ax = fig.add_subplot()
+    if curves:
+        n = min(len(c["timesteps"]) for c in curves)
+        steps = curves[0]["timesteps"][:n]
+        returns = np.array([c["results"][:n].mean(axis=1) for c in curves])
+        ax.fill_between(steps, returns.min(axis=0), returns.max(axis=0), color="#1f77b4",
+                        alpha=0.25, label=f"min-max of {len(curves)} seeds")
+        ax.plot(steps, returns.mean(axis=0), color="#1f77b4", label="mean over seeds")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return (lap, parked, traffic at 8 m/s)")
+    ax.set_title("Deterministic evaluation during training")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
     fig.savefig(out, bbox_inches="tight")
     return out

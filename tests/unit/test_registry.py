@@ -182,7 +182,7 @@ def test_action_guard_counts_its_interventions(ctx, env):
 def _buildable(name):
     if POLICIES[name].config_class is None:
         pytest.importorskip("stable_baselines3")
-        from planners.rl.sb3 import shipped_model_path
+        from planners.rl.policy import shipped_model_path
 
         if not shipped_model_path().exists():
             pytest.skip("no shipped model")

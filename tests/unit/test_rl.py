@@ -9,33 +9,51 @@ pytest.importorskip("stable_baselines3")
 from ga_drive_env import ENV_ID  # noqa: E402
 from planners import PolicyContext, make_policy  # noqa: E402
 from planners.evaluation.episode import run_episode  # noqa: E402
-from planners.rl.sb3 import Sb3Policy, TrainConfig, shipped_model_path  # noqa: E402
+from planners.rl.model_file import read_metadata  # noqa: E402
+from planners.rl.policy import Sb3Policy, shipped_model_path  # noqa: E402
+from planners.rl.train import TrainConfig  # noqa: E402
 from scripts import train_rl  # noqa: E402
 
 
-def test_training_smoke_run_writes_a_loadable_model(tmp_path):
-    assert train_rl.main(["--timesteps", "2048", "--n-envs", "2", "--n-steps", "512",
-                          "--eval-freq", "2048", "--n-eval-episodes", "1",
-                          "--checkpoint-freq", "1024",
-                          "--out", str(tmp_path), "--quiet"]) == 0
-    for name in ("best_model.zip", "final_model.zip", "config.json", "learning_curve.png",
-                 "training.json"):
-        assert (tmp_path / name).exists(), name
-    cfg = json.loads((tmp_path / "config.json").read_text())
-    assert cfg["total_timesteps"] == 2048 and cfg["extra"]["command"].startswith("ga-drive-train")
-    assert list((tmp_path / "monitor").glob("*.monitor.csv"))
+def test_training_smoke_run_on_the_batched_env_writes_a_loadable_model(tmp_path):
+    out = tmp_path / "run"
+    assert train_rl.main(["--timesteps", "1024", "--n-envs", "4", "--n-steps", "128",
+                          "--batch-size", "128", "--eval-freq", "512", "--out", str(out),
+                          "--quiet"]) == 0
+    for name in ("best_model.zip", "final_model.zip", "learning_curve.png", "training.json",
+                 "evaluations.npz"):
+        assert (out / name).exists(), name
+    meta = read_metadata(out / "best_model.zip")
+    assert meta.action_mode == "absolute"
+    assert meta.training["config"]["n_envs"] == 4
+    assert meta.training["config"]["extra"]["command"].startswith("ga-drive-train")
+    assert json.loads((out / "training.json").read_text())["timesteps"] >= 1024
     env = gym.make(ENV_ID, scenario="lap", v_ref=8.0, time_limit=2.0)
-    policy = Sb3Policy.load(tmp_path / "best_model.zip", PolicyContext.from_env(env))
+    policy = Sb3Policy.load(out / "best_model.zip", PolicyContext.from_env(env))
     result = run_episode(env, policy, seed=0)
     assert result.termination in ("time_limit", "off_road", "loss_of_control")
     assert np.all(np.abs(result.inputs) <= [1.0, 5000.0])
 
 
-def test_invalid_training_config_names_the_field():
-    with pytest.raises(ValueError, match="algorithm"):
-        TrainConfig(algorithm="dqn")
-    with pytest.raises(ValueError, match="n_envs"):
-        TrainConfig(n_envs=0)
+def test_training_refuses_an_existing_output_folder(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        train_rl.main(["--timesteps", "1024", "--out", str(tmp_path)])
+    assert exc.value.code == 2 and "exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"algorithm": "dqn"}, "algorithm"), ({"n_envs": 0}, "n_envs"),
+    ({"scenarios": ("moon",)}, "scenarios"), ({"mus": (0.0,)}, "mus"),
+    ({"total_timesteps": 2.5}, "total_timesteps"), ({"normalize_reward": 1}, "normalize_reward")])
+def test_invalid_training_config_names_the_field(kwargs, field):
+    with pytest.raises((TypeError, ValueError), match=field):
+        TrainConfig(**kwargs)
+
+
+def test_training_cars_cycle_scenarios_and_frictions():
+    cars = TrainConfig(n_envs=5, scenarios=("lap", "course"), mus=(0.7, 0.4)).car_options()
+    assert [c["mu"] for c in cars] == [0.7, 0.4, 0.7, 0.4, 0.7]
+    assert "obstacles" in cars[1] and "obstacles" not in cars[0]
 
 
 def test_missing_model_file_is_a_clear_error(tmp_path):
@@ -44,7 +62,12 @@ def test_missing_model_file_is_a_clear_error(tmp_path):
         make_policy(f"ppo:{tmp_path / 'nothing.zip'}", PolicyContext.from_env(env))
 
 
-@pytest.mark.skipif(not shipped_model_path().exists(), reason="no shipped model yet")
+def test_sac_prefix_on_a_ppo_file_names_the_algorithm():
+    env = gym.make(ENV_ID)
+    with pytest.raises(ValueError, match="holds a ppo policy"):
+        make_policy(f"sac:{shipped_model_path()}", PolicyContext.from_env(env))
+
+
 def test_shipped_model_drives_deterministically():
     env = gym.make(ENV_ID, scenario="lap", v_ref=8.0, time_limit=10.0)
     policy = make_policy("ppo", PolicyContext.from_env(env))
