@@ -3,6 +3,7 @@
 ga-drive-benchmark env        # UrbanLap-v0 and highway-env racetrack-v0, same run
 ga-drive-benchmark vec        # the batched env at N = 1, 16, 64, 256 against the single env
 ga-drive-benchmark planner    # GA-MPC and MPPI plans/s, both cores and one core
+ga-drive-benchmark realtime   # GA-MPC plan times over a lap at 8 m/s, idle and busy machine
 """
 
 from __future__ import annotations
@@ -69,14 +70,39 @@ def bench_planner(n_plans: int) -> list[dict]:
     return rows
 
 
+def _realtime_row(policy: str, n_threads: int, busy: int) -> dict:
+    from planners.evaluation.timing import time_closed_loop
+
+    return time_closed_loop(policy, n_threads=n_threads, busy=busy).as_dict()
+
+
+def bench_realtime(policy: str = "ga-mpc") -> list[dict]:
+    """Plan times of a lap at 8 m/s, idle and with one burner process per core.
+
+    All cores and one thread, each configuration in a fresh process (numba's threads and
+    threading layer are per process).
+    """
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    cores = os.cpu_count() or 1
+    rows = []
+    for busy in (0, cores):
+        for threads in sorted({cores, 1}, reverse=True):
+            with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+                rows.append(pool.submit(_realtime_row, policy, threads, busy).result())
+    return rows
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; prints a table and writes JSON with ``--json``."""
     p = argparse.ArgumentParser(prog="ga-drive-benchmark", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "vec", "planner"])
+    p.add_argument("what", choices=["env", "vec", "planner", "realtime"])
     p.add_argument("--steps", type=int, default=20_000, help="UrbanLap steps to time")
     p.add_argument("--highway-steps", type=int, default=300, help="racetrack-v0 steps to time")
     p.add_argument("--plans", type=int, default=200, help="plans to time per planner")
+    p.add_argument("--policy", default="ga-mpc", help="realtime: the policy driving the lap")
     p.add_argument("--json", type=Path, help="also write the figures here")
     args = p.parse_args(argv)
     if args.what == "env":
@@ -94,6 +120,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         for row in result["vector"]:
             print(f"{'make_vec N = ' + str(row['num_envs']):24s} {row['steps_per_s']:10.0f} "
                   f"{row['ratio']:9.1f}")
+    elif args.what == "realtime":
+        result = {"runs": bench_realtime(args.policy)}
+        print(f"{'machine':26s} {'threads':>7s} {'mean ms':>8s} {'p95 ms':>7s} {'max ms':>7s} "
+              f"{'RTF':>6s}  termination")
+        for row in result["runs"]:
+            machine = (f"busy ({row['busy_processes']} burners)" if row["busy_processes"]
+                       else "idle")
+            print(f"{machine:26s} {row['n_threads']:7d} {row['mean_ms']:8.2f} "
+                  f"{row['p95_ms']:7.2f} {row['max_ms']:7.2f} {row['real_time_factor']:6.2f}  "
+                  f"{row['termination']}")
     else:
         result = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
                   "planners": bench_planner(args.plans)}

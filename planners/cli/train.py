@@ -1,6 +1,6 @@
 """Train PPO (default) or SAC on the batched GaDrive/UrbanLap-v0 env.
 
-ga-drive-train --timesteps 6000000 --out results/train_ppo
+ga-drive-train --out results/train_ppo                        # the shipped PPO (seed 0)
 ga-drive-train --seeds 0 1 2 --workers 2 --out results/train_seeds   # one run per seed
 ga-drive-train --algorithm sac --timesteps 300000 --n-envs 4 --out results/train_sac
 """

@@ -185,3 +185,97 @@ def _time_mppi(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
     total = _best_of(one_plan, n_plans, repeats)
     rollout_s = _best_of(evaluations, n_plans, repeats)
     return total, min(rollout_s, total), cfg.n_samples * cfg.n_iter
+
+
+def _burn() -> None:  # pragma: no cover - runs in the burner processes until terminated
+    x = 0.0
+    while True:
+        x = (x * 1.000001 + 1.0) % 1e6
+
+
+class BusyMachine:
+    """Context manager: one process per core spinning on the CPU, for busy-machine figures.
+
+    Args:
+        n_processes: burner processes; default one per core.
+    """
+
+    def __init__(self, n_processes: int | None = None) -> None:
+        import os
+
+        self.n_processes = n_processes or os.cpu_count() or 1
+        self._procs: list = []
+
+    def __enter__(self) -> BusyMachine:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        self._procs = [context.Process(target=_burn, daemon=True)
+                       for _ in range(self.n_processes)]
+        for p in self._procs:
+            p.start()
+        time.sleep(0.5)  # let them reach their loop
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for p in self._procs:
+            p.terminate()
+        for p in self._procs:
+            p.join(timeout=5)
+
+
+@dataclass(frozen=True)
+class RealTimeTiming:
+    """Plan times of one closed-loop GA-MPC (or other) episode, in milliseconds."""
+
+    policy: str
+    n_threads: int
+    threading_layer: str
+    busy_processes: int
+    termination: str
+    mean_ms: float
+    p50_ms: float
+    p95_ms: float
+    max_ms: float
+    real_time_factor: float
+
+    def as_dict(self) -> dict:
+        """The fields as a plain dict, for JSON."""
+        return asdict(self)
+
+
+def time_closed_loop(policy: str = "ga-mpc", scenario: str = "lap", v_ref: float = 8.0,
+                     n_threads: int | None = None, busy: int = 0,
+                     seed: int = 0) -> RealTimeTiming:
+    """Plan times of ``policy`` driving one whole episode, optionally on a busy machine.
+
+    Args:
+        policy: policy name.
+        scenario: scenario name.
+        v_ref: reference speed [m/s].
+        n_threads: numba threads (default: all).
+        busy: burner processes running meanwhile (0: none; see :class:`BusyMachine`).
+        seed: episode seed.
+    """
+    import contextlib
+
+    import gymnasium as gym
+
+    import ga_drive_env
+    from planners.context import PolicyContext
+    from planners.evaluation.episode import run_episode
+    from planners.registry import make_policy
+
+    if n_threads is not None:
+        numba.set_num_threads(n_threads)
+    env = gym.make(ga_drive_env.ENV_ID, scenario=scenario, v_ref=v_ref)
+    agent = make_policy(policy, PolicyContext.from_env(env))
+    warm = gym.make(ga_drive_env.ENV_ID, scenario=scenario, v_ref=v_ref, time_limit=1.0)
+    run_episode(warm, agent, seed=seed, record_plans=False)  # compile outside the timing
+    with BusyMachine(busy) if busy else contextlib.nullcontext():
+        result = run_episode(env, agent, seed=seed, record_plans=False)
+    ms = result.plan_times * 1e3
+    return RealTimeTiming(policy, numba.get_num_threads(), numba.threading_layer(), busy,
+                          result.termination, float(ms.mean()), float(np.percentile(ms, 50)),
+                          float(np.percentile(ms, 95)), float(ms.max()),
+                          float(result.metrics["real_time_factor"]))

@@ -52,7 +52,7 @@ class TrainConfig:
 
     algorithm: str = "ppo"
     """``"ppo"`` or ``"sac"``."""
-    total_timesteps: int = 3_000_000
+    total_timesteps: int = 6_000_000
     """Environment steps to train for, all cars together [-]."""
     n_envs: int = 32
     """Cars of the batched env [-]."""

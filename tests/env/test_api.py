@@ -264,3 +264,37 @@ def test_human_mode_works_headless_and_closes_its_window():
 def test_plant_friction_is_not_the_planners():
     env = make(scenario="friction", mu=0.3).unwrapped
     assert env.mu == 0.3 and env.nominal_vehicle.mu == 0.7
+
+
+def test_step_after_the_end_raises_until_reset():
+    env = gym.make("GaDrive/UrbanLap-v0", time_limit=0.1)
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))
+    _, _, terminated, truncated, info = env.step(np.zeros(2, np.float32))
+    assert truncated and info["termination"] == "time_limit"
+    with pytest.raises(RuntimeError, match="after the episode ended"):
+        env.unwrapped.step(np.zeros(2, np.float32))
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))
+
+
+def test_an_obstacle_on_the_ego_at_reset_is_a_clear_error():
+    from ga_drive_env.obstacles import EllipseObstacle
+
+    env = gym.make("GaDrive/UrbanLap-v0", obstacles=(EllipseObstacle(s=1.0, y=0.0, name="x"),))
+    with pytest.raises(ValueError, match=r"obstacle 0 \(x\) overlaps the ego"):
+        env.reset(seed=0)
+
+
+def test_reset_options_are_refused_not_ignored():
+    env = gym.make("GaDrive/UrbanLap-v0")
+    with pytest.raises(ValueError, match="reset options"):
+        env.reset(seed=0, options={"v_ref": 5.0})
+    env.reset(seed=0, options={})
+
+
+def test_bad_render_mode_names_it():
+    from ga_drive_env.env import UrbanLapEnv
+
+    with pytest.raises(ValueError, match="render_mode"):
+        UrbanLapEnv(render_mode=5)

@@ -66,3 +66,45 @@ def test_config_is_frozen_and_replace_validates_again():
 def test_unknown_keyword_fails_at_construction():
     with pytest.raises(TypeError, match="speed"):
         EnvConfig(speed=3.0)  # type: ignore[call-arg]
+
+
+# --- the hardening findings: each bad option names the field, the rule and the value -------
+
+TYPE_ERRORS = [
+    ("randomize", "no"), ("randomize", 1), ("time_limit", True), ("v_ref", "8"),
+    ("v_ref", True), ("n_preview", 2.5), ("n_preview", True), ("mu", "0.7"),
+    ("laps", None), ("action_mode", 1), ("reward_weights", {"speed": 1.0}),
+    ("track", 5), ("scenario", 3),
+]
+
+
+@pytest.mark.parametrize(("name", "value"), TYPE_ERRORS,
+                         ids=[f"{n}={v!r}" for n, v in TYPE_ERRORS])
+def test_wrong_types_name_the_field(name, value):
+    with pytest.raises((TypeError, ValueError), match=rf"EnvConfig\.{name}"):
+        EnvConfig(**{name: value})
+
+
+@pytest.mark.parametrize(("name", "value"), [
+    ("v_ref", 1e200), ("preview_spacing", 1e20), ("n_preview", 10**9),
+    ("n_obstacles_observed", 10**6), ("obstacle_range", 1e12), ("laps", 1e9),
+    ("time_limit", 1e12), ("reward", "fun")])
+def test_values_beyond_the_caps_are_refused_before_any_allocation(name, value):
+    with pytest.raises(ValueError, match=rf"EnvConfig\.{name}"):
+        EnvConfig(**{name: value})
+
+
+def test_a_single_obstacle_instead_of_a_sequence_names_the_field():
+    from ga_drive_env.obstacles import EllipseObstacle
+
+    with pytest.raises(TypeError, match=r"EnvConfig\.obstacles"):
+        EnvConfig(obstacles=EllipseObstacle(s=10.0, y=0.0))
+    with pytest.raises(TypeError, match=r"EnvConfig\.obstacles\[1\]"):
+        EnvConfig(obstacles=(EllipseObstacle(s=10.0, y=0.0), "car"))
+
+
+def test_infinite_reward_weight_is_refused():
+    from ga_drive_env.reward import RewardWeights
+
+    with pytest.raises(ValueError, match=r"RewardWeights\.progress"):
+        RewardWeights(progress=math.inf)
