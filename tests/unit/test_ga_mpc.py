@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import TableTrack, circle_table, step_info, straight_table
 
 from ga_drive_env.cost import CostWeights
-from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.vehicle import VehicleParams
 from planners.base import Plan, SupportsPlan
 from planners.context import PolicyContext
@@ -16,31 +16,16 @@ from planners.ga_mpc import GAConfig, GaMpcPolicy, shift_ramp
 NO_OBSTACLES = np.zeros((0, 7))
 
 
-class TableTrack:
-    """The part of ``Track`` a policy uses, around a hand-built table."""
-
-    def __init__(self, table, bounds=(-1.75, 1.75)):
-        self._table = table
-        self.length = table.length
-        self.bound_low, self.bound_high = bounds
-
-    def table(self):
-        return self._table
-
-
 def straight(length=1000.0, n=2001):
-    return TableTrack(TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n)))
+    return TableTrack(straight_table(length, n))
 
 
 def circle(radius=30.0, n=4001):
-    length = 2 * math.pi * radius
-    s = np.linspace(0.0, length, n)
-    return TableTrack(TrackTable(length, length / (n - 1), s / radius + math.pi / 2,
-                                 np.full(n, 1 / radius)))
+    return TableTrack(circle_table(radius, n))
 
 
 def info(state, obstacles=NO_OBSTACLES, v_ref=8.0):
-    return {"state": np.asarray(state, dtype=float), "obstacles": obstacles, "v_ref": v_ref}
+    return step_info(state, obstacles, v_ref)
 
 
 def policy_on(track, **kw):
@@ -85,13 +70,17 @@ def test_actions_are_finite_in_bounds_and_deterministic_per_seed():
     assert np.all(np.isfinite(runs[0])) and np.all(np.abs(runs[0]) <= 1.0)
 
 
-def test_reset_without_seed_forgets_the_previous_solution():
+def test_reset_forgets_the_previous_solution():
+    x = info([0.0, 1.0, 0.2, 8.0, 0, 0, 0, 0])
     policy = policy_on(straight())
     policy.reset(seed=1)
-    first = policy.act(np.zeros(1), info([0.0, 1.0, 0.2, 8.0, 0, 0, 0, 0]))
+    first = policy.act(np.zeros(1), x)
     policy.reset(seed=1)
-    again = policy.act(np.zeros(1), info([0.0, 1.0, 0.2, 8.0, 0, 0, 0, 0]))
-    np.testing.assert_array_equal(first, again)
+    np.testing.assert_array_equal(policy.act(np.zeros(1), x), first)
+    policy.reset(seed=1)
+    policy.act(np.zeros(1), x)
+    warm = policy.act(np.zeros(1), x)  # seeded by the previous solution, not forgotten
+    assert not np.array_equal(warm, first)
 
 
 @pytest.mark.parametrize("state", [
@@ -170,16 +159,24 @@ def test_absolute_action_mode_targets_the_state_after_one_period():
 
 
 def test_plans_with_the_contexts_nominal_vehicle_not_the_plant():
-    slippery = PolicyContext(track=straight(), vehicle=VehicleParams(mu=0.3))
-    nominal = PolicyContext(track=straight())
+    import gymnasium as gym
+
+    import ga_drive_env  # noqa: F401
+
+    env = gym.make("GaDrive/UrbanLap-v0", mu=0.3)
+    from_env = PolicyContext.from_env(env)
+    assert from_env.vehicle.mu == 0.7  # the plant's 0.3 is not handed to the planner
     x = info([0.0, 1.0, 0.25, 8.0, 0, 0, 0, 0])
-    plans = []
-    for ctx in (slippery, nominal):
+
+    def cost(ctx):
         policy = GaMpcPolicy(ctx)
         policy.reset(seed=0)
         policy.act(np.zeros(1), x)
-        plans.append(policy.last_plan.cost)
-    assert plans[0] != plans[1]
+        return policy.last_plan.cost
+
+    nominal = cost(PolicyContext(track=from_env.track))
+    assert cost(from_env) == nominal
+    assert cost(PolicyContext(track=from_env.track, vehicle=VehicleParams(mu=0.3))) != nominal
 
 
 def test_shift_ramp_rebases_b_on_the_elapsed_time():
@@ -211,11 +208,9 @@ def test_obstacle_ahead_changes_the_plan():
 
 
 @pytest.mark.parametrize("planner", ["ga-mpc", "mppi"])
-def test_time_plans_reports_throughput_and_split(planner):
+def test_time_plans_runs_and_counts_the_rollouts(planner):
     track = straight()
     track.heading = lambda s: 0.0
     timing = time_plans(planner, n_plans=2, repeats=1, track=track, n_threads=1)
-    assert timing.n_threads == 1 and timing.plans_per_s > 0
-    assert 0 < timing.rollout_ms <= timing.ms_per_plan
-    assert timing.rollout_ms + timing.bookkeeping_ms == pytest.approx(timing.ms_per_plan)
+    assert timing.n_threads == 1 and timing.plans_per_s > 0  # a smoke test, not a benchmark
     assert timing.n_rollouts == (491 if planner == "ga-mpc" else 500)

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import TableTrack, straight_table
 
 from ga_drive_env.cost import CostWeights, cost_params
-from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 from planners.context import PolicyContext
@@ -27,20 +27,8 @@ CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
 M = MPPIConfig().kernel()
 
 
-class TableTrack:
-    """The part of ``Track`` a policy uses, around a hand-built table."""
-
-    def __init__(self, table, bounds=(-1.75, 1.75)):
-        self._table = table
-        self.length = table.length
-        self.bound_low, self.bound_high = bounds
-
-    def table(self):
-        return self._table
-
-
 def straight(length=1000.0, n=2001):
-    return TrackTable(length, length / (n - 1), np.zeros(n), np.zeros(n))
+    return straight_table(length, n)
 
 
 def run_plan(x0, seed, m=M, nominal=None):
