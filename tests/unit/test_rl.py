@@ -75,3 +75,24 @@ def test_shipped_model_drives_deterministically():
     b = run_episode(env, policy, seed=1)
     np.testing.assert_array_equal(a.states, b.states)
     assert a.metrics["closed_loop_cost"] == b.metrics["closed_loop_cost"]
+
+
+def test_sb3_adapter_restarts_ended_cars_with_the_terminal_observation_in_info():
+    from planners.rl.vec_env import Sb3BatchedEnv
+
+    vec = Sb3BatchedEnv(2, per_env=[{"scenario": "lap"}, {"scenario": "parked"}],
+                        time_limit=0.5)
+    vec.seed(4)
+    first = vec.reset()
+    assert first.shape == (2, vec.observation_space.shape[0])
+    for step in range(1, 20):
+        obs, rewards, dones, infos = vec.step(np.zeros((2, 2), np.float32))
+        assert rewards.dtype == np.float32 and len(infos) == 2
+        if dones.any():
+            break
+    assert dones.all() and step == 10  # 0.5 s of 0.05 s steps
+    for i in range(2):
+        assert infos[i]["TimeLimit.truncated"] and infos[i]["termination"] == "time_limit"
+        assert infos[i]["terminal_observation"].shape == obs[i].shape
+        assert not np.array_equal(infos[i]["terminal_observation"], obs[i])
+    np.testing.assert_array_equal(obs, first)  # not randomised: the new episode starts alike
