@@ -8,6 +8,7 @@ from typing import Any
 
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.checks import check_bool, check_choice, check_int, check_real
+from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.obstacles import EllipseObstacle
 from ga_drive_env.reward import REWARD_MODES, RewardWeights
 from ga_drive_env.tracks.track import Track
@@ -43,8 +44,9 @@ class EnvConfig:
     """One of ``ga_drive_env.scenarios.SCENARIO_NAMES``."""
     v_ref: float | None = None
     """Reference speed [m/s], in [0, V_REF_MAX]; the ego also starts at this speed."""
-    mu: float | None = None
-    """Plant tyre-road friction [-], in (0, 2]; planners keep their own nominal 0.7."""
+    mu: float | FrictionProfile | None = None
+    """Plant tyre-road friction [-], in (0, 2], or a :class:`FrictionProfile` along the road;
+    planners keep their own nominal 0.7."""
     track: Any = "urban_lap"
     """``"urban_lap"``, a path to a CSV of centreline points (x,y [m]), or a Track."""
     laps: float = 1.0
@@ -79,7 +81,7 @@ class EnvConfig:
             raise TypeError(f"{owner}.scenario must be a str, got {self.scenario!r}")
         if self.v_ref is not None:
             check_real(owner, "v_ref", self.v_ref, 0.0, V_REF_MAX)
-        if self.mu is not None:
+        if self.mu is not None and not isinstance(self.mu, FrictionProfile):
             check_real(owner, "mu", self.mu, 0.0, 2.0, low_open=True)
         if not isinstance(self.track, (str, os.PathLike, Track)):
             raise TypeError(f"{owner}.track must be 'urban_lap', a CSV path or a Track, "

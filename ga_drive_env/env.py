@@ -13,6 +13,7 @@ from gymnasium import spaces
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.cost import CostWeights
+from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
@@ -110,7 +111,11 @@ class UrbanLapEnv(gym.Env):
         self.track = load_track(self.config.track)
         self.v_ref = (self.scenario.default_v_ref if self.config.v_ref is None
                       else float(self.config.v_ref))
-        self.mu = self.scenario.default_mu if self.config.mu is None else float(self.config.mu)
+        self.friction = self._friction_profile()
+        self.friction.check_on(self.track.length)
+        self.mu = self.friction.base
+        """Plant friction away from the friction patches [-]."""
+        self._mu_s, self._mu_values = self.friction.breakpoints()
         self.nominal_vehicle: VehicleParams = default_vehicle()
         self._plant = dataclasses.replace(self.nominal_vehicle, mu=self.mu)
         obstacles = (self.scenario.obstacles if self.config.obstacles is None
@@ -157,6 +162,15 @@ class UrbanLapEnv(gym.Env):
         self._plan_overlay: np.ndarray | None = None
         self._trail: list[tuple[float, float]] = []
         self._renderer = None
+
+    def _friction_profile(self) -> FrictionProfile:
+        """The plant's friction: the ``mu`` option (a number or a profile), else the scenario's."""
+        mu = self.config.mu
+        if isinstance(mu, FrictionProfile):
+            return mu
+        if mu is not None:
+            return FrictionProfile(base=float(mu))
+        return self.scenario.friction or FrictionProfile(base=self.scenario.default_mu)
 
     def _time_limit(self) -> float:
         """The configured time limit, else twice the lap time at v_ref plus 30 s [s]."""
@@ -236,7 +250,8 @@ class UrbanLapEnv(gym.Env):
         step_cost, end, reward = env_step(
             a0, a1, self._state, self._u, self._work, self._start_obstacles, self._time,
             self._obstacles, self._gaps, self.v_ref, self._start_s, self.time_limit,
-            self._table, self._xy, self._plant.kernel(), self._cost, self._reward,
+            self._table, self._xy, self._plant.kernel(), self._mu_s, self._mu_values,
+            self._cost, self._reward,
             self._step_params, self._obs, self._terms)
         reason = END_NAMES[end]
         self._ended = reason

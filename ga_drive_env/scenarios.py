@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.obstacles import EllipseObstacle
 
 if TYPE_CHECKING:
@@ -39,6 +40,8 @@ class ScenarioSpec:
             outcome at that friction.
         figures: names of this scenario's own figures in the evaluation
             (``planners.evaluation.plots.SCENARIO_FIGURES``).
+        friction: plant friction along the road when the env is given no ``mu``; None:
+            ``default_mu`` everywhere.
     """
 
     name: str
@@ -51,6 +54,7 @@ class ScenarioSpec:
     paper_outcome: str
     paper_outcome_by_mu: tuple[tuple[float, str], ...] = ()
     figures: tuple[str, ...] = ()
+    friction: FrictionProfile | None = None
 
     def __post_init__(self) -> None:
         if not self.v_refs or min(self.v_refs) < 0:
@@ -78,8 +82,9 @@ class ScenarioSpec:
 REQUIRED_SCENARIO_KEYS = ("description", "paper_outcome", "v_refs", "default_v_ref", "mus",
                           "start_s", "obstacles")
 """Keys every scenario entry must have (its name is the entry's key)."""
-OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures")
-"""Keys a scenario entry may have: ``{"mu": outcome}`` overrides, per-scenario figure names."""
+OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures", "mu_profile")
+"""Keys a scenario entry may have: ``{"mu": outcome}`` overrides, per-scenario figure names,
+and a friction profile (``{"base": mu, "patches": [[s_start, s_end, mu], ...]}``)."""
 SCENARIO_KEYS = REQUIRED_SCENARIO_KEYS + OPTIONAL_SCENARIO_KEYS
 """Every key allowed in a scenario entry."""
 OBSTACLE_KEYS = (*(f.name for f in fields(EllipseObstacle)), "why")
@@ -121,6 +126,8 @@ def _scenario(name: str, entry: dict) -> ScenarioSpec:
         paper_outcome_by_mu=tuple((float(mu), text) for mu, text
                                   in entry.get("paper_outcome_by_mu", {}).items()),
         figures=tuple(entry.get("figures", ())),
+        friction=(FrictionProfile.from_data(entry["mu_profile"], f"{where}, mu_profile")
+                  if "mu_profile" in entry else None),
     )
 
 

@@ -9,7 +9,8 @@ options, seed and actions.
 
 Sub-envs may differ: ``per_env`` is a sequence of N option dicts merged over the shared
 keyword options (e.g. ``[{"scenario": "lap"}, {"scenario": "parked", "mu": 0.4}, ...]``);
-scenario, v_ref, mu, obstacles, randomisation and time limit may differ, while the track, the
+scenario, v_ref, mu (a number or a friction profile), obstacles, randomisation and time
+limit may differ, while the track, the
 action mode, the laps and the observation settings must be the same for all.
 
 Autoreset follows Gymnasium 1.x (``autoreset_mode``, also in ``metadata``):
@@ -119,6 +120,13 @@ class UrbanLapVectorEnv(VectorEnv):
         self._start_s = np.zeros(n)
         self._time_limits = np.zeros(n)
         self._mus = np.array([e.mu for e in self.envs])
+        b_max = max(e._mu_s.shape[0] for e in self.envs)
+        self._n_breaks = np.array([e._mu_s.shape[0] for e in self.envs], np.int64)
+        self._mu_s = np.zeros((n, b_max))
+        self._mu_values = np.zeros((n, b_max))
+        for i, e in enumerate(self.envs):
+            self._mu_s[i, :self._n_breaks[i]] = e._mu_s
+            self._mu_values[i, :self._n_breaks[i]] = e._mu_values
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
         self._terms = np.zeros((n, NR))
         self._step_costs = np.zeros(n)
@@ -162,6 +170,7 @@ class UrbanLapVectorEnv(VectorEnv):
         batch_step(self._actions, active, self._states, self._inputs, self._works,
                    self._obstacles_t0, self._n_obstacles, self._times, self._obstacles,
                    self._gaps, self._v_refs, self._start_s, self._time_limits, self._mus,
+                   self._mu_s, self._mu_values, self._n_breaks,
                    e._table, e._xy, e.nominal_vehicle.kernel(), e._cost, e._reward,
                    e._step_params, self._obs, self._terms, self._step_costs, self._ends,
                    self._rewards)

@@ -66,7 +66,7 @@ class StepParams(NamedTuple):
 
 @njit(cache=True)
 def env_step(a0, a1, x, u, work, obstacles_t0, time, obstacles, gaps, v_ref, start_s,
-             time_limit, track, xy, p, cost, reward, sp, obs, terms):
+             time_limit, track, xy, p, mu_s, mu_values, cost, reward, sp, obs, terms):
     """One control period of one car; returns ``(stage cost * period, end code, reward)``.
 
     Args:
@@ -84,7 +84,9 @@ def env_step(a0, a1, x, u, work, obstacles_t0, time, obstacles, gaps, v_ref, sta
         time_limit: truncation time [s].
         track: track table.
         xy: (n, 2) world centreline table.
-        p: plant vehicle kernel parameters (true friction).
+        p: plant vehicle kernel parameters (true friction away from patches).
+        mu_s: (B,) friction breakpoints along the road [m] (empty: uniform friction).
+        mu_values: (B,) friction at the breakpoints [-].
         cost: cost kernel parameters (GA-MPC's weights) of the paper's stage cost.
         reward: :class:`ga_drive_env.kernels.reward.RewardKernelParams`.
         sp: :class:`StepParams`.
@@ -95,7 +97,7 @@ def env_step(a0, a1, x, u, work, obstacles_t0, time, obstacles, gaps, v_ref, sta
     s_before = x[IX_S]
     step_cost, end = control_step(x, u, sp.plant_dt, sp.n_sub, track, p, work, obstacles_t0,
                                   time, obstacles, xy, sp.ego_a, sp.ego_b, gaps, cost, v_ref,
-                                  sp.period, sp.half_width)
+                                  sp.period, sp.half_width, mu_s, mu_values)
     if end == RUNNING:
         if x[IX_S] - start_s >= sp.lap_distance:
             end = LAP_COMPLETE
@@ -113,22 +115,25 @@ def env_step(a0, a1, x, u, work, obstacles_t0, time, obstacles, gaps, v_ref, sta
 
 @njit(cache=True, parallel=True)
 def batch_step(actions, active, states, inputs, works, obstacles_t0, n_obstacles, times,
-               obstacles, gaps, v_refs, start_s, time_limits, mus, track, xy, p, cost, reward,
-               sp, obs, terms, step_costs, ends, rewards):
+               obstacles, gaps, v_refs, start_s, time_limits, mus, mu_s, mu_values, n_breaks,
+               track, xy, p, cost, reward, sp, obs, terms, step_costs, ends, rewards):
     """:func:`env_step` for every active car of a batch, cars in parallel.
 
     Per-car arrays have the batch size N first; obstacle arrays are padded to the largest K
     and car i uses its first ``n_obstacles[i]`` rows. ``times`` advance by one period for the
     active cars; inactive cars are left untouched. ``p`` is the nominal vehicle, each car
-    driving on its own friction ``mus[i]``. Outputs: ``obs``, ``terms``, ``step_costs``,
+    driving on its own friction ``mus[i]`` with its own patches (the first ``n_breaks[i]``
+    entries of ``mu_s[i]``, ``mu_values[i]``). Outputs: ``obs``, ``terms``, ``step_costs``,
     ``ends`` and ``rewards`` (see :func:`env_step`).
     """
     for i in prange(actions.shape[0]):
         if not active[i]:
             continue
         k = n_obstacles[i]
+        b = n_breaks[i]
         times[i] += sp.period
         step_costs[i], ends[i], rewards[i] = env_step(
             actions[i, 0], actions[i, 1], states[i], inputs[i], works[i], obstacles_t0[i, :k],
             times[i], obstacles[i, :k], gaps[i, :k], v_refs[i], start_s[i], time_limits[i],
-            track, xy, with_friction(p, mus[i]), cost, reward, sp, obs[i], terms[i])
+            track, xy, with_friction(p, mus[i]), mu_s[i, :b], mu_values[i, :b], cost, reward,
+            sp, obs[i], terms[i])

@@ -23,8 +23,9 @@ from numba import njit
 from ga_drive_env.kernels.chs import heading_curvature, wrap_angle
 from ga_drive_env.kernels.clearance import ego_clearances
 from ga_drive_env.kernels.cost import stage_cost
+from ga_drive_env.kernels.friction import friction_at
 from ga_drive_env.kernels.obstacles import propagate
-from ga_drive_env.kernels.vehicle import integrate
+from ga_drive_env.kernels.vehicle import integrate, with_friction
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y, NX
 
 RUNNING, COLLISION, OFF_ROAD, LOSS_OF_CONTROL = 0, 1, 2, 3
@@ -57,7 +58,7 @@ def status_of(x, gaps, track, half_width):
 
 @njit(cache=True)
 def control_step(x, u, plant_dt, n_sub, track, p, work, obstacles_t0, time, obstacles, xy,
-                 ego_a, ego_b, gaps, cost, v_ref, period, half_width):
+                 ego_a, ego_b, gaps, cost, v_ref, period, half_width, mu_s, mu_values):
     """Advance the world by one control period; returns (stage cost * period, status).
 
     Args:
@@ -66,7 +67,7 @@ def control_step(x, u, plant_dt, n_sub, track, p, work, obstacles_t0, time, obst
         plant_dt: plant RK4 step [s].
         n_sub: plant steps per period.
         track: track table.
-        p: plant vehicle kernel parameters (true friction).
+        p: plant vehicle kernel parameters; their friction is the road's away from patches.
         work: (6, NX) scratch; row 5 keeps the previous state.
         obstacles_t0: (K, 7) obstacles at t = 0.
         time: time at the end of the period [s].
@@ -79,10 +80,14 @@ def control_step(x, u, plant_dt, n_sub, track, p, work, obstacles_t0, time, obst
         v_ref: reference speed [m/s].
         period: control period [s].
         half_width: half the road width [m].
+        mu_s: (B,) friction breakpoints along the road [m] (empty: ``p.mu`` everywhere).
+        mu_values: (B,) friction at each breakpoint [-] (see ``kernels/friction.py``).
     """
     previous = work[5]
     previous[:] = x
-    integrate(x, u, plant_dt, n_sub, track, p, x, work[:5])
+    for _ in range(n_sub):  # friction where each plant step starts (uniform: p itself)
+        mu = friction_at(p.mu, mu_s, mu_values, track.length, x[IX_S])
+        integrate(x, u, plant_dt, 1, track, with_friction(p, mu), x, work[:5])
     finite = True
     for i in range(NX):
         if not math.isfinite(x[i]):

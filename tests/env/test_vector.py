@@ -15,6 +15,7 @@ CARS = (
     {"scenario": "traffic"},
     {"scenario": "parked", "mu": 0.4, "randomize": True},
     {"scenario": "lap", "randomize": True, "v_ref_range": (3.0, 10.0)},
+    {"scenario": "wet_patch", "randomize": True},
 )
 SHORT = 6.0
 """Time limit [s] that makes episodes end (and autoreset) inside a few hundred steps."""

@@ -51,7 +51,6 @@ def test_names_come_from_the_data_in_file_order(tmp_path):
     shipped = resources.files("ga_drive_env").joinpath("data/scenarios.json").read_text()
     names = tuple(k for k in json.loads(shipped) if not k.startswith("_"))
     assert SCENARIO_NAMES == names == tuple(scenarios())
-    assert SCENARIO_NAMES == ("lap", "friction", "parked", "traffic")
 
 
 def test_misspelt_scenario_key_raises_naming_scenario_key_and_allowed_keys(tmp_path):

@@ -83,7 +83,8 @@ def test_non_finite_plant_is_loss_of_control_and_keeps_the_last_state(road):
         start = x.copy()
         _, status = control_step(x, u, 0.01, 5, road, vehicle.kernel(), make_work(),
                                  no_obstacles, 0.05, no_obstacles.copy(), xy,
-                                 *vehicle.semi_axes, np.zeros(0), cost, 8.0, 0.05, HALF_WIDTH)
+                                 *vehicle.semi_axes, np.zeros(0), cost, 8.0, 0.05, HALF_WIDTH,
+                                 np.zeros(0), np.zeros(0))
         assert status == expected
         assert np.isfinite(x).all()
     np.testing.assert_array_equal(x, start)  # the NaN period was undone

@@ -1,0 +1,83 @@
+"""Friction along the road: the profile, its kernel, its checks and the plant using it."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ga_drive_env  # noqa: F401
+from ga_drive_env.friction import FrictionPatch, FrictionProfile
+from ga_drive_env.kernels.friction import friction_at
+from ga_drive_env.scenarios import get_scenario
+
+WET = FrictionProfile(base=0.7, patches=(FrictionPatch(100.0, 140.0, 0.3),), transition=4.0)
+
+
+@pytest.mark.parametrize("s, mu", [
+    (0.0, 0.7), (97.9, 0.7), (98.0, 0.7), (100.0, 0.5), (102.0, 0.3), (120.0, 0.3),
+    (138.0, 0.3), (140.0, 0.5), (142.0, 0.7), (300.0, 0.7), (450.0 + 120.0, 0.3)])
+def test_profile_gives_the_friction_at_each_s_with_linear_ramps(s, mu):
+    s_b, mu_b = WET.breakpoints()
+    assert friction_at(0.7, s_b, mu_b, 450.0, s) == pytest.approx(mu, abs=1e-12)
+    if s < 450.0:
+        assert WET.at(s) == pytest.approx(mu, abs=1e-12)
+
+
+def test_a_uniform_road_has_no_breakpoints_and_returns_the_base_exactly():
+    s_b, mu_b = FrictionProfile(base=0.42).breakpoints()
+    assert s_b.size == 0 and friction_at(0.42, s_b, mu_b, 450.0, 123.4) == 0.42
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: FrictionPatch(50.0, 40.0, 0.3), "FrictionPatch.s_end"),
+    (lambda: FrictionPatch(-1.0, 40.0, 0.3), "FrictionPatch.s_start"),
+    (lambda: FrictionPatch(10.0, 40.0, 0.0), "FrictionPatch.mu"),
+    (lambda: FrictionProfile(base=3.0), "FrictionProfile.base"),
+    (lambda: FrictionProfile(transition=0.0), "FrictionProfile.transition"),
+    (lambda: FrictionProfile(patches=((10.0, 40.0, 0.3),)), "FrictionProfile.patches"),
+    (lambda: FrictionProfile(patches=(FrictionPatch(10.0, 40.0, 0.3),
+                                      FrictionPatch(39.0, 60.0, 0.5))), "overlap"),
+    (lambda: FrictionProfile(patches=(FrictionPatch(0.5, 40.0, 0.3),)), "before s = 0"),
+    (lambda: FrictionProfile(patches=(FrictionPatch(10.0, 11.0, 0.3),)), "shorter"),
+])
+def test_bad_profiles_raise_named_errors(make, message):
+    with pytest.raises((TypeError, ValueError), match=message):
+        make()
+
+
+def test_a_patch_beyond_the_lap_is_refused_by_the_env():
+    beyond = FrictionProfile(patches=(FrictionPatch(440.0, 460.0, 0.3),))
+    with pytest.raises(ValueError, match="beyond the lap"):
+        gym.make("GaDrive/UrbanLap-v0", mu=beyond)
+
+
+def test_wet_patch_scenario_has_its_profile_and_numbers_replace_it():
+    spec = get_scenario("wet_patch")
+    assert spec.friction is not None and spec.friction.base == 0.7
+    assert [p.mu for p in spec.friction.patches] == [0.3, 0.3]
+    env = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch").unwrapped
+    assert env._mu_s.size == 8
+    uniform = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch", mu=0.5).unwrapped
+    assert uniform._mu_s.size == 0 and uniform.mu == 0.5
+
+
+def _drive(env, steps):
+    env.reset(seed=0)
+    for _ in range(steps):
+        obs, *_ = env.step(np.array([1.0, 0.3], np.float32))
+    return env.unwrapped._state.copy()
+
+
+def test_the_plant_slides_more_on_the_patch_and_not_before_it():
+    dry = gym.make("GaDrive/UrbanLap-v0", mu=0.7, time_limit=60.0)
+    wet_everywhere = gym.make("GaDrive/UrbanLap-v0", mu=0.3, time_limit=60.0)
+    patch_far = gym.make("GaDrive/UrbanLap-v0", mu=FrictionProfile(
+        patches=(FrictionPatch(300.0, 340.0, 0.3),)), time_limit=60.0)
+    patch_here = gym.make("GaDrive/UrbanLap-v0", mu=FrictionProfile(
+        patches=(FrictionPatch(2.0, 340.0, 0.3),), transition=2.0), time_limit=60.0)
+    # full steering from s = 0: a patch far ahead changes nothing, bit for bit
+    np.testing.assert_array_equal(_drive(patch_far, 10), _drive(dry, 10))
+    # entering a wet patch 1-3 m after the start: between the dry and the all-wet road
+    here, wet, dry_state = _drive(patch_here, 20), _drive(wet_everywhere, 20), _drive(dry, 20)
+    assert abs(wet[5]) < abs(here[5]) < abs(dry_state[5])  # yaw rate: the tyres saturate
