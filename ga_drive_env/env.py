@@ -120,7 +120,10 @@ class UrbanLapEnv(gym.Env):
         self._plant = dataclasses.replace(self.nominal_vehicle, mu=self.mu)
         obstacles = (self.scenario.obstacles if self.config.obstacles is None
                      else self.config.obstacles)
-        check_on_track(obstacles, self.track.length, self.track.road_width)
+        # obstacles lie within the narrowest road: its narrowest side, on both sides
+        narrowest = (self.track.road_width if self.track.constant_width else
+                     2.0 * float(np.min(self.track.half_widths(self.track.s_knots))))
+        check_on_track(obstacles, self.track.length, narrowest)
         self._obstacles_t0 = as_array(obstacles)
         self._obstacle_labels = [o.label for o in obstacles]
         self._ended: str | None = BEFORE_RESET  # why the episode ended; None while it runs

@@ -18,7 +18,8 @@ class PolicyContext:
     """Everything a policy is built from. The plant's true friction is deliberately absent.
 
     Attributes:
-        track: the public road (centreline, width, lateral bounds b_yl..b_yh).
+        track: the public road (centreline, widths along s, lateral bounds b_yl..b_yh; its
+            ``table()`` moves the bounds with the road's edges).
         vehicle: nominal vehicle parameters (planner friction mu = 0.7 by default).
         dt: control period [s] (20 Hz: 0.05 s).
         action_mode: the env's action mode ("rate" or "absolute").

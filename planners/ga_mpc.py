@@ -124,6 +124,7 @@ class GaMpcPolicy:
         self._table = track.table()
         self._vp = vehicle.kernel()
         self._tyre = tyre_table(self._vp.b, self._vp.c, self._vp.e)
+        # nominal bounds; the track table moves them with the road's edges along s
         self._cp: CostKernelParams = self.config.weights.kernel(
             vehicle, (float(track.bound_low), float(track.bound_high)))
         self._gp = self.config.kernel()
@@ -147,6 +148,14 @@ class GaMpcPolicy:
     def last_plan(self) -> Plan | None:
         """The plan behind the latest action, or None before the first."""
         return self._last_plan
+
+    def set_friction(self, mu: float) -> None:
+        """Plan from the next ``act`` on with tyre-road friction ``mu`` [-] (kept by ``reset``).
+
+        Only the model's peak force D = mu F_z changes: the tyre table is F / D, the same at
+        every mu (the hook of :mod:`planners.adaptive`).
+        """
+        self._vp = self._vp._replace(mu=float(mu))
 
     @property
     def stats(self) -> dict[str, float]:

@@ -225,6 +225,7 @@ class MppiPolicy:
         self._table = track.table()
         self._vp = context.vehicle.kernel()
         self._tyre = tyre_table(self._vp.b, self._vp.c, self._vp.e)
+        # nominal bounds; the track table moves them with the road's edges along s
         self._cp = self.config.weights.kernel(
             context.vehicle, (float(track.bound_low), float(track.bound_high)))
         self._mp = self.config.kernel()
@@ -246,6 +247,14 @@ class MppiPolicy:
     def last_plan(self) -> Plan | None:
         """The plan behind the latest action, or None before the first."""
         return self._last_plan
+
+    def set_friction(self, mu: float) -> None:
+        """Plan from the next ``act`` on with tyre-road friction ``mu`` [-] (kept by ``reset``).
+
+        Only the model's peak force D = mu F_z changes: the tyre table is F / D, the same at
+        every mu (the hook of :mod:`planners.adaptive`).
+        """
+        self._vp = self._vp._replace(mu=float(mu))
 
     def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
         """Normalised env action (2,) for the plan's first input; always finite and in bounds.

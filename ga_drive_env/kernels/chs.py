@@ -10,6 +10,7 @@
 | theta_c   | centreline heading, unwrapped along the lap      | rad   | eq:CHS_2    |
 | kappa     | centreline curvature theta'_cs                   | 1/m   | eq:CHS_2    |
 | u_k, p_k  | abscissa and position of a raw survey point      | m     | eq:res_1    |
+| dw_l, dw_r| widening of the road left / right of the nominal  | m     | -           |
 
 :class:`ga_drive_env.tracks.track.Track` owns the spline's arrays and calls these kernels. The
 vehicle kernels read a dense, uniformly spaced table of ``theta_c`` and ``kappa`` sampled
@@ -25,9 +26,21 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, vectorize
 
+NO_WIDTH_OFFSET = np.zeros(1)
+"""(1,) zero offset: the road edges and bounds of a road of constant width (read-only)."""
+NO_WIDTH_OFFSET.setflags(write=False)
+
 
 class TrackTable(NamedTuple):
     """Uniform table of the centreline over one lap, for kernels.
+
+    The road's width along s is carried as offsets from the nominal road (docs/design.md
+    §2.4): at ``s`` the left edge is at ``y = half_width + dw_left`` and the right edge at
+    ``y = -(half_width + dw_right)``, and the planners' bounds are ``b_yh + dw_left`` and
+    ``b_yl - dw_right``, where ``half_width``, ``b_yl`` and ``b_yh`` are the nominal scalars
+    the kernels already take. Offsets rather than absolute widths, so that a table built with
+    only the first four fields (tests, hand-made roads) keeps its callers' scalar bounds, and
+    a constant road adds an exact ``0.0``: its bounds are bit for bit the scalars.
 
     Attributes:
         length: lap length L [m].
@@ -35,12 +48,17 @@ class TrackTable(NamedTuple):
         theta: (n,) heading theta_c at ``i * ds``, unwrapped, ``theta[-1] = theta[0] + 2 pi``
             for a counter-clockwise lap [rad].
         kappa: (n,) curvature at ``i * ds``, ``kappa[-1] = kappa[0]`` [1/m].
+        dw_left: (n,) widening of the road on the left at ``i * ds``, or (1,) for a constant
+            one (:data:`NO_WIDTH_OFFSET`) [m].
+        dw_right: (n,) or (1,) widening of the road on the right [m].
     """
 
     length: float
     ds: float
     theta: np.ndarray
     kappa: np.ndarray
+    dw_left: np.ndarray = NO_WIDTH_OFFSET
+    dw_right: np.ndarray = NO_WIDTH_OFFSET
 
 
 @njit(cache=True, inline="always")
@@ -91,6 +109,27 @@ def heading_curvature(track, s):
     theta = track.theta[i] + f * (track.theta[i + 1] - track.theta[i])
     kappa = track.kappa[i] + f * (track.kappa[i + 1] - track.kappa[i])
     return theta, kappa
+
+
+@njit(cache=True, inline="always")
+def table_value(a, i, f):
+    """``a[i] + f * (a[i + 1] - a[i])`` for a table array ``a`` (n,), or ``a[0]`` if (1,).
+
+    For a (1,) array the index ``min(i, -1) = -1`` wraps to 0: the constant comes back
+    exactly, without a branch.
+    """
+    j = min(i, a.shape[0] - 2)
+    return a[j] + f * (a[j + 1] - a[j])
+
+
+@njit(cache=True)
+def width_offsets(track, s):
+    """Widening of the road on the left and on the right at abscissa ``s`` [m] (any lap).
+
+    Zero for a road of constant width (see :class:`TrackTable`).
+    """
+    i, f = table_cell(track, s)
+    return table_value(track.dw_left, i, f), table_value(track.dw_right, i, f)
 
 
 # --- exact spline --------------------------------------------------------------------------
@@ -390,3 +429,40 @@ def solve_cyclic_tridiagonal(diag, off, rhs, out):
         factor = (y[0] + corner * y[n - 1] / gamma) / (1.0 + z[0] + corner * z[n - 1] / gamma)
         for i in range(n):
             out[i, col] = y[i] - factor * z[i]
+
+
+# --- fitting helpers -----------------------------------------------------------------------
+
+
+@njit(cache=True)
+def nearest_in_window(curve, xy, centre, half, best, d2):
+    """Nearest sample of a closed polyline to each point, searched near a given sample.
+
+    Used by the fit to re-parametrise survey points on a smoothed curve: point ``k`` is only
+    compared with samples ``centre[k] - half .. centre[k] + half`` (mod m), so that it cannot
+    jump to another part of the road that passes close by.
+
+    Args:
+        curve: (m, 2) samples of a closed curve, the first not repeated at the end [m].
+        xy: (n, 2) points [m].
+        centre: (n,) int64 sample index to search around.
+        half: samples searched on either side.
+        best: (n,) int64 written with the nearest sample's index in [0, m).
+        d2: (n,) written with the squared distance to it [m^2].
+    """
+    m = curve.shape[0]
+    for k in range(xy.shape[0]):
+        qx = xy[k, 0]
+        qy = xy[k, 1]
+        b = 0
+        bd = np.inf
+        for off in range(-half, half + 1):
+            j = (centre[k] + off) % m
+            dx = curve[j, 0] - qx
+            dy = curve[j, 1] - qy
+            d = dx * dx + dy * dy
+            if d < bd:
+                bd = d
+                b = j
+        best[k] = b
+        d2[k] = bd

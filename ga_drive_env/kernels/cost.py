@@ -6,6 +6,7 @@
 | L_state  | w2 y^2 + w4 (Vx-v_ref)^2 + w5 Vy^2 + w6 om^2 + w7 d^2 + w8 tau^2 | 1/s | eq:GA_cost2 |
 | L_U      | s1 u1^2 + s2 u2^2                                      | 1/s      | eq:GA_cost3  |
 | Z_1..Z_10| slacks y-b_yl, b_yh-y, delta.., tau.., u1.., u2..      | SI       | eq:GA_const2 |
+| b_yl, b_yh | lateral bounds at s, nominal moved with the road edges | m   | eq:GA_const2 |
 | L_cnstr  | sum_i exp(1 - p_i Z_i), without L_Obs                  | 1/s      | eq:GA_cost4  |
 | Z_obs    | max(gap, 0), gap = approximate ellipse-ellipse distance | m       | eq:GA_const2 |
 | L_Obs    | sum_i p_obs / (Z_obs_i + eps_obs)                      | 1/s      | eq:GA_cost5  |
@@ -32,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ga_drive_env.kernels.chs import heading_curvature, wrap_ds
+from ga_drive_env.kernels.chs import heading_curvature, width_offsets, wrap_ds
 from ga_drive_env.kernels.ellipse import ellipse_gap_approx
 from ga_drive_env.kernels.fastmath import exp_clamped
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y, propagate
@@ -80,9 +81,30 @@ def input_terms(u1, u2, c):
 
 
 @njit(cache=True, inline="always")
+def lateral_bounds(track, s, c):
+    """The road's bounds ``(b_yl(s), b_yh(s))`` at abscissa ``s`` [m] (docs/design.md §2.4).
+
+    ``c.b_yl - dw_right(s)`` and ``c.b_yh + dw_left(s)``: the nominal bounds moved with the
+    road's edges, so the margin between bound and edge stays; exactly ``c.b_yl, c.b_yh``
+    on a road of constant width.
+    """
+    dw_left, dw_right = width_offsets(track, s)
+    return c.b_yl - dw_right, c.b_yh + dw_left
+
+
+@njit(cache=True, inline="always")
 def state_constraint_terms(y, delta, tau, c):
-    """Terms Z_1..Z_6 of eq:GA_cost4 (y, delta, tau slacks of eq:GA_const2) [1/s]."""
-    return (soft_exp(1.0 - c.p_yl * (y - c.b_yl)) + soft_exp(1.0 - c.p_yh * (c.b_yh - y))
+    """Terms Z_1..Z_6 of eq:GA_cost4 with the nominal bounds ``c.b_yl``, ``c.b_yh`` [1/s]."""
+    return state_constraint_terms_at(y, delta, tau, c.b_yl, c.b_yh, c)
+
+
+@njit(cache=True, inline="always")
+def state_constraint_terms_at(y, delta, tau, b_yl, b_yh, c):
+    """Terms Z_1..Z_6 of eq:GA_cost4 (y, delta, tau slacks of eq:GA_const2) [1/s].
+
+    ``b_yl``, ``b_yh``: the lateral bounds where the state is [m] (:func:`lateral_bounds`).
+    """
+    return (soft_exp(1.0 - c.p_yl * (y - b_yl)) + soft_exp(1.0 - c.p_yh * (b_yh - y))
             + soft_exp(1.0 - c.p_delta * (delta - c.delta_min))
             + soft_exp(1.0 - c.p_delta * (c.delta_max - delta))
             + soft_exp(1.0 - c.p_tau * (tau - c.tau_min))
@@ -185,6 +207,28 @@ def stage_cost(x, u, v_ref, gaps, c, dt):
 
 
 @njit(cache=True)
+def road_stage_cost(x, u, v_ref, gaps, track, c, dt):
+    """:func:`stage_cost` with the lateral bounds of the road at ``x``'s abscissa.
+
+    ``track`` is the table; on a road of constant width this is :func:`stage_cost` bit for
+    bit.
+    """
+    b_yl, b_yh = lateral_bounds(track, x[IX_S], c)
+    return stage_sum(state_cost(x, v_ref, c), input_cost(u, c),
+                     state_constraint_terms_at(x[IX_Y], x[IX_DELTA], x[IX_TAU], b_yl, b_yh, c),
+                     input_constraint_cost(u, c), obstacle_cost(gaps, c), dt)
+
+
+@njit(cache=True)
+def road_terminal_cost(x, v_ref, gaps, track, c):
+    """:func:`terminal_cost` with the lateral bounds of the road at ``x``'s abscissa."""
+    b_yl, b_yh = lateral_bounds(track, x[IX_S], c)
+    return stage_sum(state_cost(x, v_ref, c), 0.0,
+                     state_constraint_terms_at(x[IX_Y], x[IX_DELTA], x[IX_TAU], b_yl, b_yh, c),
+                     0.0, obstacle_cost(gaps, c), c.dt)
+
+
+@njit(cache=True)
 def terminal_cost(x, v_ref, gaps, c):
     """L_N of eq:GA_cost6 [-]: (L_state_N / 2 + state and obstacle penalties at N) dt."""
     return stage_sum(state_cost(x, v_ref, c), 0.0, state_constraint_cost(x, c), 0.0,
@@ -215,7 +259,7 @@ def trajectory_cost(states, inputs, v_ref, predictions, track, c):
         inputs: (N, NU) u_0..u_{N-1} [rad/s, N m/s].
         v_ref: reference speed [m/s].
         predictions: (N + 1, K, NO) obstacles at each step (:func:`predict_obstacles`).
-        track: track table.
+        track: track table (heading, and the lateral bounds along s).
         c: cost kernel parameters.
 
     Returns:
@@ -226,6 +270,6 @@ def trajectory_cost(states, inputs, v_ref, predictions, track, c):
     total = 0.0
     for k in range(n):
         ego_gaps(states[k], predictions[k], track, c, gaps)
-        total += stage_cost(states[k], inputs[k], v_ref, gaps, c, c.dt)
+        total += road_stage_cost(states[k], inputs[k], v_ref, gaps, track, c, c.dt)
     ego_gaps(states[n], predictions[n], track, c, gaps)
-    return total + terminal_cost(states[n], v_ref, gaps, c)
+    return total + road_terminal_cost(states[n], v_ref, gaps, track, c)

@@ -19,8 +19,9 @@ import numpy as np
 from numba import njit, prange
 
 from ga_drive_env.kernels.action import input_rates
+from ga_drive_env.kernels.chs import width_offsets
 from ga_drive_env.kernels.observation import build_observation
-from ga_drive_env.kernels.reward import reward_terms
+from ga_drive_env.kernels.reward import reward_terms_at
 from ga_drive_env.kernels.step import RUNNING, control_step
 from ga_drive_env.kernels.vehicle import with_friction
 from ga_drive_env.state import IX_DELTA, IX_S, IX_TAU
@@ -40,7 +41,7 @@ class StepParams(NamedTuple):
         plant_dt: plant RK4 step [s].
         n_sub: plant steps per control period [-].
         period: control period [s].
-        half_width: half the road width [m].
+        half_width: half the nominal road width [m]; the track table widens it along s.
         lap_distance: progress that completes the episode, laps times the lap length [m].
         ego_a: ego semi-axis along its heading [m].
         ego_b: ego semi-axis across [m].
@@ -108,8 +109,9 @@ def env_step(a0, a1, x, u, work, obstacles_t0, time, obstacles, gaps, v_ref, sta
     min_gap = np.inf
     for j in range(gaps.shape[0]):
         min_gap = min(min_gap, gaps[j])
-    total = reward_terms(reward, x[IX_S] - s_before, x, u, v_ref, sp.period, min_gap, step_cost,
-                         RUNNING < end < LAP_COMPLETE, terms)
+    dw_left, dw_right = width_offsets(track, x[IX_S])
+    total = reward_terms_at(reward, x[IX_S] - s_before, x, u, v_ref, sp.period, min_gap,
+                            step_cost, RUNNING < end < LAP_COMPLETE, terms, dw_left, dw_right)
     return step_cost, end, total
 
 

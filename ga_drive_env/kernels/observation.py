@@ -30,7 +30,8 @@ def build_observation(x, v_ref, obstacles, track, p, half_width, preview_spacing
         obstacles: (K, 7) obstacles ``[s, y, theta, V_s, V_y, a, b]``.
         track: track table.
         p: vehicle kernel parameters (for the actuator scales).
-        half_width: half the road width [m].
+        half_width: half the nominal road width, the lateral scale [m] (a fixed scale, also
+            where the road's width varies along s).
         preview_spacing: curvature preview step [m].
         n_preview: number of preview points.
         n_obstacles: obstacle blocks.

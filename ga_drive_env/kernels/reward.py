@@ -67,6 +67,14 @@ class RewardKernelParams(NamedTuple):
 
 @njit(cache=True)
 def reward_terms(r, ds, x, u, v_ref, period, min_gap, step_cost, terminated, out):
+    """:func:`reward_terms_at` on a road of constant width (the nominal bounds of ``r``)."""
+    return reward_terms_at(r, ds, x, u, v_ref, period, min_gap, step_cost, terminated, out,
+                           0.0, 0.0)
+
+
+@njit(cache=True)
+def reward_terms_at(r, ds, x, u, v_ref, period, min_gap, step_cost, terminated, out, dw_left,
+                    dw_right):
     """Write the terms of one control period into ``out`` (NR,) and return their sum.
 
     Args:
@@ -80,6 +88,9 @@ def reward_terms(r, ds, x, u, v_ref, period, min_gap, step_cost, terminated, out
         step_cost: the paper's stage cost of the period times the period [-].
         terminated: whether the period ended in a collision, off road or loss of control.
         out: (NR,) written with the terms, layout ``IR_*``.
+        dw_left: widening of the road on the left at the end state's s [m]: the bound b on
+            that side is ``r.bound_high + dw_left`` (0 for a road of constant width).
+        dw_right: widening on the right: ``b = r.bound_low - dw_right`` there [m].
     """
     for i in range(NR):
         out[i] = 0.0
@@ -92,7 +103,7 @@ def reward_terms(r, ds, x, u, v_ref, period, min_gap, step_cost, terminated, out
         dv = (x[IX_VX] - v_ref) / v
         out[IR_SPEED] = -r.speed * min(dv * dv, 1.0)
         y = x[IX_Y]
-        rel = y / r.bound_high if y >= 0.0 else y / r.bound_low
+        rel = y / (r.bound_high + dw_left) if y >= 0.0 else y / (r.bound_low - dw_right)
         edge = min(max((rel - r.edge_start) / (1.0 - r.edge_start), 0.0), 1.0)
         out[IR_LATERAL] = -r.lateral * min(rel * rel, 1.0) - r.edge * edge * edge
         if math.isfinite(min_gap):

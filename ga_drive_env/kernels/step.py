@@ -9,7 +9,7 @@ Status codes returned by :func:`control_step`:
 |------|-----------------------------------------------|
 | 0    | running                                       |
 | 1    | collision: an accurate gap below zero         |
-| 2    | off road: |y| beyond half the road width      |
+| 2    | off road: y beyond the road edge at s         |
 | 3    | loss of control: heading error, sideslip, NaN |
 """
 
@@ -20,9 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ga_drive_env.kernels.chs import heading_curvature, wrap_angle
+from ga_drive_env.kernels.chs import heading_curvature, width_offsets, wrap_angle
 from ga_drive_env.kernels.clearance import ego_clearances
-from ga_drive_env.kernels.cost import stage_cost
+from ga_drive_env.kernels.cost import road_stage_cost
 from ga_drive_env.kernels.friction import friction_at
 from ga_drive_env.kernels.obstacles import propagate
 from ga_drive_env.kernels.vehicle import integrate, with_friction
@@ -41,11 +41,17 @@ SIDESLIP_MIN_SPEED = 2.0
 
 @njit(cache=True)
 def status_of(x, gaps, track, half_width):
-    """Status code of a state (see the module table)."""
+    """Status code of a state (see the module table).
+
+    Off road: ``y`` beyond the left edge ``half_width + dw_left(s)`` or the right edge
+    ``-(half_width + dw_right(s))`` (``half_width`` is the nominal road's, the offsets the
+    table's; for a constant road exactly ``|y| > half_width``).
+    """
     for j in range(gaps.shape[0]):
         if gaps[j] < 0.0:
             return COLLISION
-    if abs(x[IX_Y]) > half_width:
+    dw_left, dw_right = width_offsets(track, x[IX_S])
+    if x[IX_Y] > half_width + dw_left or -x[IX_Y] > half_width + dw_right:
         return OFF_ROAD
     theta_c, _ = heading_curvature(track, x[IX_S])
     e_psi = wrap_angle(x[IX_PSI] - theta_c)
@@ -96,7 +102,7 @@ def control_step(x, u, plant_dt, n_sub, track, p, work, obstacles_t0, time, obst
         x[:] = previous
     propagate(obstacles_t0, time, track.length, obstacles)
     ego_clearances(x, obstacles, xy, track, ego_a, ego_b, gaps)
-    step_cost = stage_cost(x, u, v_ref, gaps, cost, period)
+    step_cost = road_stage_cost(x, u, v_ref, gaps, track, cost, period)
     status = status_of(x, gaps, track, half_width) if finite else LOSS_OF_CONTROL
     return step_cost, status
 

@@ -6,27 +6,19 @@ lap length L only by :func:`ga_drive_env.kernels.chs.wrap_s`; ``y`` is positive 
 ``theta_c`` is the centreline heading (eq:CHS_2). Knot tangents are stored per metre
 (dp/ds, about unit length), so the eq:CHS_1 tangent of segment j is ``h_j * tangents[j]``.
 
-Fitting (:meth:`Track.from_points`, paper eq:res_1):
+The road: a nominal ``road_width`` with the planners' bounds ``bound_low``, ``bound_high``
+on it, and optionally the distances from the centreline to the left and right edges at
+each knot (``width_left``, ``width_right``, linear in s between knots). The bounds follow
+the edges with the nominal road's margins: ``b_yh(s) = w_l(s) - (road_width / 2 -
+bound_high)`` and ``b_yl(s) = -(w_r(s) - (road_width / 2 + bound_low))`` (docs/design.md §2.4).
 
-1. Raw points get abscissae u_k from a de-noised chord length (chords of at least ds/8).
-2. ``K = round(L / ds)`` knots at equal u; each knot position is a local quadratic
-   regression of the raw points within ``ds * 3/8`` of it (resampling the noisy survey;
-   2 cm of noise left at a knot would show as 0.005 1/m of spurious curvature).
-3. Tangents: linear least squares against all raw points, ``min sum ||f_CHS(u_k) - p_k||^2``.
-4. Each segment's true arc length is measured (Gauss-Legendre) and u_k is replaced by the
-   abscissa of each point's foot on the spline, re-scaled to those lengths (parameter
-   correction: without it the fit trades shape for uniform speed, and a 5.3 m circle
-   shows 2.6 % curvature ripple instead of 0.5 %). 2.-4. repeat until every segment's
-   arc length matches its knot spacing to 1e-5; the knot abscissae are finally set to the
-   spline's own cumulative arc length, so s is arc length at every knot and within a few
-   millimetres inside a segment.
-
-The fit's symmetric Hausdorff distance to the raw points is kept in ``Track.fit_hausdorff``.
+Fitting is :mod:`ga_drive_env.tracks.fitting` (the paper's fit, and smoothing for noisy or
+sparse surveys), files are :mod:`ga_drive_env.tracks.formats`, and the checks a fitted
+track passes are :mod:`ga_drive_env.tracks.quality`.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 import os
@@ -38,19 +30,22 @@ import numpy as np
 
 from ga_drive_env.kernels import chs
 from ga_drive_env.kernels.chs import wrap_angle
+from ga_drive_env.tracks import fitting, formats, quality
+from ga_drive_env.tracks.fitting import FitReport
+from ga_drive_env.tracks.quality import QualityGate
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 URBAN_LAP_KNOTS_CSV = DATA_DIR / "urban_lap_knots.csv"
 """Knots of the shipped urban lap (:meth:`Track.urban_lap`)."""
 URBAN_LAP_SURVEY_CSV = DATA_DIR / "urban_lap_survey.csv"
 """The simulated survey they were fitted to (``tracks.urban_lap.synthesise_survey``)."""
-EARTH_RADIUS = 6_371_008.8
-"""Mean Earth radius used by the lat/lon projection [m]."""
-MIN_POINTS = 10
-"""Fewest centreline points :meth:`Track.from_points` accepts."""
-FIT_ITERATIONS = 20
-"""Most parameter-correction passes of the fit; they stop once no tangent moves 1e-5."""
-_GAUSS = np.polynomial.legendre.leggauss(16)
+TRACK_SUFFIXES = (".csv", ".gpx")
+"""File types :func:`load_track` reads."""
+HAUSDORFF_SAMPLES = 100_000
+"""Most curve samples of :meth:`Track.hausdorff` (1 cm steps up to a 1 km lap)."""
+DEFAULT_MARGIN = 1.0
+"""Margin between a road edge and the planners' bound when the bounds are not given: the
+urban lap's ``road_width / 2 - bound_high`` [m]."""
 
 
 class Turn(NamedTuple):
@@ -109,13 +104,22 @@ class Track:
     tangents: np.ndarray
     """(K+1, 2) knot tangents dp/ds [-] (per metre); closed."""
     road_width: float = 5.5
-    """Road width, centred on the centreline [m]."""
+    """Nominal road width, centred on the centreline [m]: the road's width where
+    ``width_left``/``width_right`` are not given, the reference of the bounds' margins, and
+    the observation's lateral scale (``road_width / 2``)."""
     bound_low: float = -1.75
-    """Planner's lower lateral bound on the CoG, b_yl [m]."""
+    """Planner's lower lateral bound on the CoG on the nominal road, b_yl [m]."""
     bound_high: float = 1.75
-    """Planner's upper lateral bound on the CoG, b_yh [m]."""
+    """Planner's upper lateral bound on the CoG on the nominal road, b_yh [m]."""
     fit_hausdorff: float = math.nan
     """Hausdorff distance of the fit to the points it was fitted to [m]; NaN if unknown."""
+    width_left: np.ndarray | None = None
+    """(K+1,) distance from the centreline to the left road edge at each knot [m], linear in
+    s between knots, closed; None: ``road_width / 2`` everywhere."""
+    width_right: np.ndarray | None = None
+    """(K+1,) distance to the right road edge at each knot [m]; None: ``road_width / 2``."""
+    fit_report: FitReport | None = None
+    """How the track was fitted and its residual (:meth:`from_points`); None if loaded."""
     _cache: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -140,11 +144,33 @@ class Track:
         for name, arr in (("s_knots", s), ("points", pts), ("tangents", tng)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        margins = {"width_left": 0.5 * self.road_width - self.bound_high,
+                   "width_right": 0.5 * self.road_width + self.bound_low}
+        for name, margin in margins.items():
+            if getattr(self, name) is None:
+                continue
+            w = _closed_array(name, getattr(self, name), 0, s.shape[0])
+            if abs(w[-1] - w[0]) > 1e-9 * max(1.0, abs(w[0])):
+                raise ValueError(f"Track.{name} must be closed: the last value must equal the "
+                                 f"first, got {w[0]} and {w[-1]}")
+            w[-1] = w[0]
+            worst = int(np.argmin(w))
+            if w[worst] <= margin:
+                raise ValueError(
+                    f"Track.{name} must exceed the bound margin {margin:g} m (road_width / 2 "
+                    f"{'-' if name == 'width_left' else '+'} "
+                    f"{'bound_high' if name == 'width_left' else 'bound_low'}) everywhere, so "
+                    f"that the planners' bound stays inside the road; got {w[worst]:g} m at "
+                    f"s = {s[worst]:.1f} m")
+            w.setflags(write=False)
+            object.__setattr__(self, name, w)
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        for arr in (self.s_knots, self.points, self.tangents):
-            arr.setflags(write=False)
+        for arr in (self.s_knots, self.points, self.tangents, self.width_left,
+                    self.width_right):
+            if arr is not None:
+                arr.setflags(write=False)
 
     def __repr__(self) -> str:
         return (f"Track(name={self.name!r}, length={self.length:.2f} m, "
@@ -159,6 +185,44 @@ class Track:
     def n_knots(self) -> int:
         """Number of distinct knots K (= number of segments)."""
         return self.s_knots.shape[0] - 1
+
+    @property
+    def constant_width(self) -> bool:
+        """Whether the road is ``road_width`` wide everywhere (no width arrays)."""
+        return self.width_left is None and self.width_right is None
+
+    # --- the road ------------------------------------------------------------------------
+    def half_widths(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Distances from the centreline to the left and right road edges at ``s`` [m]."""
+        s = np.asarray(s, dtype=float)
+        sw = np.mod(s, self.length)
+        half = np.full(s.shape, 0.5 * self.road_width)
+        left = half if self.width_left is None else np.interp(sw, self.s_knots, self.width_left)
+        right = (half if self.width_right is None
+                 else np.interp(sw, self.s_knots, self.width_right))
+        return left, right
+
+    def bounds(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """The planners' lateral bounds ``(b_yl(s), b_yh(s))`` [m]: the edges less the margins.
+
+        Exactly ``bound_low``, ``bound_high`` on a road of constant width.
+        """
+        s = np.asarray(s, dtype=float)
+        left, right = self.half_widths(s)
+        low = (np.full(s.shape, float(self.bound_low)) if self.width_right is None
+               else -(right - (0.5 * self.road_width + self.bound_low)))
+        high = (np.full(s.shape, float(self.bound_high)) if self.width_left is None
+                else left - (0.5 * self.road_width - self.bound_high))
+        return low, high
+
+    def smallest_radius(self) -> tuple[float, float]:
+        """The smallest radius of curvature of the centreline [m] and its abscissa [m]."""
+        step = max(0.01, self.length / HAUSDORFF_SAMPLES)
+        s = np.concatenate((np.arange(0.0, self.length, step), self.s_knots[:-1] + 1e-9,
+                            self.s_knots[1:] - 1e-9))
+        kappa = np.abs(self.curvature(s))
+        i = int(np.argmax(kappa))
+        return float(1.0 / kappa[i]) if kappa[i] > 0.0 else math.inf, float(s[i] % self.length)
 
     # --- geometry queries ----------------------------------------------------------------
     def _evaluate(self, s: np.ndarray | float) -> tuple[tuple[int, ...], np.ndarray]:
@@ -221,7 +285,9 @@ class Track:
 
         Returns:
             A cached :class:`~ga_drive_env.kernels.chs.TrackTable` with read-only arrays,
-            theta unwrapped so that ``theta[-1] = theta[0] + 2 pi * winding``.
+            theta unwrapped so that ``theta[-1] = theta[0] + 2 pi * winding``, and the
+            widening of each road edge beyond ``road_width / 2`` sampled alike (the (1,)
+            zero :data:`~ga_drive_env.kernels.chs.NO_WIDTH_OFFSET` on a constant road).
         """
         if not (math.isfinite(spacing) and 0.0 < spacing <= self.length / 8.0):
             raise ValueError(f"spacing must be in (0, L/8], got {spacing}")
@@ -238,14 +304,20 @@ class Track:
             kappa = np.append(kappa, kappa[0])
             theta.setflags(write=False)
             kappa.setflags(write=False)
-            self._cache[key] = chs.TrackTable(self.length, ds, theta, kappa)
+            offsets = [chs.NO_WIDTH_OFFSET, chs.NO_WIDTH_OFFSET]
+            if not self.constant_width:  # widening of each edge beyond road_width / 2
+                left, right = self.half_widths(np.append(s, 0.0))
+                offsets = [left - 0.5 * self.road_width, right - 0.5 * self.road_width]
+                for arr in offsets:
+                    arr.setflags(write=False)
+            self._cache[key] = chs.TrackTable(self.length, ds, theta, kappa, *offsets)
         return self._cache[key]
 
     def edges(self, spacing: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
         """Left and right road edges, each (M, 2) [m] and closed, every ``spacing`` [m]."""
         s = np.linspace(0.0, self.length, int(math.ceil(self.length / spacing)) + 1)
-        half = 0.5 * self.road_width
-        return self.to_global(s, half), self.to_global(s, -half)
+        left, right = self.half_widths(s)
+        return self.to_global(s, left), self.to_global(s, -right)
 
     def turns(self, kappa_threshold: float = 0.025, merge_gap: float = 2.0,
               min_length: float = 1.0) -> tuple[Turn, ...]:
@@ -294,13 +366,14 @@ class Track:
         """Symmetric Hausdorff distance between the centreline and points (N, 2) [m].
 
         Points to curve: exact, by projection. Curve to points: the curve sampled every
-        1 cm, each sample against the 64 points nearest to it in projected abscissa.
+        1 cm (at most ``HAUSDORFF_SAMPLES`` samples), each sample against the 64 points
+        nearest to it in projected abscissa.
         """
         xy = _as_points(xy, "xy")
         s, y = self.to_frenet(xy[:, 0], xy[:, 1])
         order = np.argsort(s)
         s_sorted, pts = s[order], xy[order]
-        samples = np.arange(0.0, self.length, 0.01)
+        samples = np.arange(0.0, self.length, max(0.01, self.length / HAUSDORFF_SAMPLES))
         curve = self.position(samples)
         k = min(32, (len(pts) + 1) // 2)
         centre = np.searchsorted(s_sorted, samples)
@@ -313,61 +386,106 @@ class Track:
     # --- constructors --------------------------------------------------------------------
     @classmethod
     def from_points(cls, xy: np.ndarray, *, ds: float = 4.0, name: str = "custom",
-                    road_width: float = 5.5, bound_low: float = -1.75,
-                    bound_high: float = 1.75) -> Track:
+                    road_width: float | None = None, bound_low: float | None = None,
+                    bound_high: float | None = None, width_left: np.ndarray | None = None,
+                    width_right: np.ndarray | None = None, smoothing: float | None = None,
+                    gate: QualityGate | None = None) -> Track:
         """Fit a closed CHS to centreline points (N, 2) [m] given in driving order.
 
+        The fit is :func:`ga_drive_env.tracks.fitting.fit_centreline` (docs/design.md §2.2);
+        the result must pass ``gate`` (:mod:`ga_drive_env.tracks.quality`).
+
         Args:
-            xy: (N, 2) points along one lap; a repeated closing point is dropped.
-            ds: knot spacing [m] (the paper's 4 m; docs/design.md §2.2).
+            xy: (N, 2) points along one lap; duplicates, a repeated closing point and a
+                tail that retraces the start are dropped.
+            ds: knot spacing [m] (the paper's 4 m).
             name: track label.
-            road_width: road width [m].
-            bound_low: lower lateral bound on the CoG [m].
-            bound_high: upper lateral bound on the CoG [m].
+            road_width: nominal road width [m]; default 5.5, or with widths given their
+                mean ``width_left + width_right``.
+            bound_low: lower lateral bound on the CoG on the nominal road [m]; default
+                ``-(road_width / 2 - DEFAULT_MARGIN)``.
+            bound_high: upper bound [m]; default ``road_width / 2 - DEFAULT_MARGIN``.
+            width_left: (N,) distance from each point to the left road edge [m], or None.
+            width_right: (N,) distance from each point to the right road edge [m], or None.
+            smoothing: smoothing length [m]: None (default) decides from the points' noise
+                and spacing, 0 fits the points directly (the paper's fit), > 0 smooths
+                them with this length first.
+            gate: the checks the track must pass; default :class:`QualityGate()`.
 
         Returns:
-            The fitted track, with ``fit_hausdorff`` set.
+            The fitted track, with ``fit_hausdorff`` and ``fit_report`` set.
+
+        Raises:
+            ValueError: bad arguments, or a track that fails the gate (what, and where).
         """
-        _check_road(float(road_width), float(bound_low), float(bound_high))
+        gate = QualityGate() if gate is None else gate
         if not (math.isfinite(ds) and ds > 0.0):
             raise ValueError(f"ds must be finite and > 0, got {ds}")
+        if smoothing is not None and not (math.isfinite(smoothing) and smoothing >= 0.0):
+            raise ValueError(f"smoothing must be None or a length >= 0 [m], got {smoothing}")
         xy = _as_points(xy, "xy")
-        s_knots, points, tangents = _fit_closed_chs(xy, float(ds))
-        track = cls(name, s_knots, points, tangents, road_width, bound_low, bound_high)
-        return dataclasses.replace(track, fit_hausdorff=track.hausdorff(xy))
+        widths = []
+        for label, w in (("width_left", width_left), ("width_right", width_right)):
+            if w is not None:
+                w = np.array(w, dtype=float)
+                if w.shape != (len(xy),) or not (np.isfinite(w).all() and (w > 0.0).all()):
+                    raise ValueError(f"{label} must be (N,) = ({len(xy)},) finite and > 0, got "
+                                     f"shape {w.shape}")
+            widths.append(w)
+        if road_width is None:
+            given = [w for w in widths if w is not None]
+            road_width = 5.5 if not given else float(np.mean(sum(given) * (2.0 / len(given))))
+        half = 0.5 * float(road_width) - DEFAULT_MARGIN
+        bound_low = -half if bound_low is None else bound_low
+        bound_high = half if bound_high is None else bound_high
+        _check_road(float(road_width), float(bound_low), float(bound_high))
+        fit = fitting.fit_centreline(xy, float(ds), smoothing, gate.max_closing_gap)
+        quality.check_fit(fit.report, gate)
+        knot_w = [None if w is None else fitting.knot_widths(fit.s_used, w[fit.used], fit.s_knots)
+                  for w in widths]
+        track = cls(name, fit.s_knots, fit.points, fit.tangents, road_width, bound_low,
+                    bound_high, width_left=knot_w[0], width_right=knot_w[1],
+                    fit_report=fit.report)
+        quality.check_track(track, gate)
+        return dataclasses.replace(track, fit_hausdorff=track.hausdorff(xy[fit.used]))
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike, **kw: object) -> Track:
-        """Track from a CSV file; lines starting with ``#`` are comments.
+        """Track from a centreline file (CSV or GPX, :mod:`ga_drive_env.tracks.formats`).
 
-        Columns ``s,x,y,tx,ty``: knots written by :meth:`write_knots_csv` (no refit).
-        Columns ``x,y`` [m]: centreline points, fitted by :meth:`from_points`. Columns
-        ``lat,lon`` [deg]: projected first to a local plane, equirectangular about the mean
-        (east = x, north = y; under 1 mm error over a 2 km area).
+        Knot rows ``s,x,y,tx,ty`` (written by :meth:`write_knots_csv`) are read back exactly,
+        with no refit and no gate; points (``x,y`` [m], ``lat,lon`` [deg] projected on the
+        WGS84 local tangent plane, the racetrack database's ``x_m,y_m,w_tr_right_m,
+        w_tr_left_m``, GPX tracks) are fitted by :meth:`from_points`, with their widths.
 
         Args:
-            path: CSV file.
+            path: the file.
             **kw: passed to :meth:`from_points` (or, for knots, to the constructor).
+
+        Raises:
+            ValueError: naming the file, what is wrong and where.
         """
-        cols, comments = _read_csv(path)
+        line = formats.read_centreline(path)
         kw.setdefault("name", Path(path).stem)
         try:
-            if {"s", "x", "y", "tx", "ty"} <= cols.keys():
-                meta = dict(c.split("=", 1) for c in " ".join(comments).split() if "=" in c)
-                kw.setdefault("fit_hausdorff", float(meta.get("hausdorff_m", "nan")))
-                return cls(s_knots=cols["s"], points=np.column_stack((cols["x"], cols["y"])),
-                           tangents=np.column_stack((cols["tx"], cols["ty"])), **kw)
-            if {"x", "y"} <= cols.keys():
-                xy = np.column_stack((cols["x"], cols["y"]))
-            elif {"lat", "lon"} <= cols.keys():
-                lat, lon = np.radians(cols["lat"]), np.radians(cols["lon"])
-                xy = EARTH_RADIUS * np.column_stack(
-                    ((lon - lon.mean()) * math.cos(lat.mean()), lat - lat.mean()))
-            else:
-                raise ValueError(f"needs columns x,y [m] or lat,lon [deg], got {sorted(cols)}")
-            return cls.from_points(xy, **kw)
+            if line.knots is not None:
+                cols = line.knots
+                kw.setdefault("fit_hausdorff", float(line.meta.get("hausdorff_m", "nan")))
+                for key in ("road_width", "bound_low", "bound_high"):
+                    if f"{key}_m" in line.meta:
+                        kw.setdefault(key, float(line.meta[f"{key}_m"]))
+                return cls(s_knots=cols["s"], points=line.xy,
+                           tangents=np.column_stack((cols["tx"], cols["ty"])),
+                           width_left=cols.get("w_left"), width_right=cols.get("w_right"),
+                           **kw)
+            if line.width_left is not None:
+                kw.setdefault("width_left", line.width_left)
+                kw.setdefault("width_right", line.width_right)
+            return cls.from_points(line.xy, **kw)
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
+
+    from_file = from_csv
 
     @classmethod
     def urban_lap(cls) -> Track:
@@ -378,26 +496,37 @@ class Track:
         return cls.from_csv(URBAN_LAP_KNOTS_CSV, name="urban_lap")
 
     def write_knots_csv(self, path: str | os.PathLike, comment: str = "") -> None:
-        """Write ``s,x,y,tx,ty`` knot rows (closed) that :meth:`from_csv` reads back exactly."""
-        header = f"# {comment} hausdorff_m={self.fit_hausdorff:.6f}\n".replace("#  ", "# ")
-        rows = np.column_stack((self.s_knots, self.points, self.tangents))
+        """Write ``s,x,y,tx,ty`` knot rows (closed) that :meth:`from_csv` reads back exactly.
+
+        A road of varying width adds the columns ``w_left,w_right``; a nominal road other
+        than the default 5.5 m (bounds +-1.75 m) is written in the comment line.
+        """
+        road = ("" if (self.road_width, self.bound_low, self.bound_high) == (5.5, -1.75, 1.75)
+                else f" road_width_m={self.road_width!r} bound_low_m={self.bound_low!r} "
+                     f"bound_high_m={self.bound_high!r}")
+        header = f"# {comment} hausdorff_m={self.fit_hausdorff:.6f}{road}\n".replace("#  ", "# ")
+        columns = [self.s_knots, self.points, self.tangents]
+        names = "s,x,y,tx,ty"
+        if not self.constant_width:
+            columns += list(self.half_widths(self.s_knots))
+            names += ",w_left,w_right"
         with open(path, "w", encoding="utf-8") as f:
-            f.write(header + "s,x,y,tx,ty\n")
-            np.savetxt(f, rows, fmt="%.17g", delimiter=",")
+            f.write(header + names + "\n")
+            np.savetxt(f, np.column_stack(columns), fmt="%.17g", delimiter=",")
 
 
 def load_track(spec: str | os.PathLike | Track) -> Track:
-    """``"urban_lap"``, a path to a CSV file (:meth:`Track.from_csv`), or a Track itself."""
+    """``"urban_lap"``, the path of a centreline file (:meth:`Track.from_csv`), or a Track."""
     if isinstance(spec, Track):
         return spec
     if isinstance(spec, str) and spec == "urban_lap":
         return Track.urban_lap()
-    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".csv") and (
+    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(TRACK_SUFFIXES) and (
         Path(spec).is_file()
     ):
         return Track.from_csv(spec)
-    raise ValueError(f"track must be 'urban_lap', the path of an existing .csv file or a "
-                     f"Track, got {spec!r}")
+    raise ValueError(f"track must be 'urban_lap', the path of an existing .csv or .gpx file or "
+                     f"a Track, got {spec!r}")
 
 
 def _as_points(xy: object, name: str) -> np.ndarray:
@@ -407,127 +536,3 @@ def _as_points(xy: object, name: str) -> np.ndarray:
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite")
     return arr
-
-
-def _read_csv(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], list[str]]:
-    comments: list[str] = []
-    rows: list[list[str]] = []
-    header: list[str] | None = None
-    with open(path, newline="", encoding="utf-8") as f:
-        for lineno, row in enumerate(csv.reader(f), start=1):
-            if not row or not "".join(row).strip():
-                continue
-            if row[0].lstrip().startswith("#"):
-                comments.append(",".join(row).lstrip()[1:].strip())
-            elif header is None:
-                header = [c.strip().lower() for c in row]
-            elif len(row) != len(header):
-                raise ValueError(f"{path}:{lineno}: {len(row)} fields, header has {len(header)}")
-            else:
-                rows.append(row)
-    if header is None:
-        raise ValueError(f"{path}: no header line")
-    try:
-        data = np.array(rows, dtype=float).reshape(len(rows), len(header))
-    except ValueError as exc:
-        raise ValueError(f"{path}: non-numeric value ({exc})") from None
-    if not np.isfinite(data).all():
-        bad = int(np.flatnonzero(~np.isfinite(data).all(axis=1))[0])
-        raise ValueError(f"{path}: non-finite value in data row {bad + 1}")
-    return {name: data[:, i] for i, name in enumerate(header)}, comments
-
-
-# --- fitting (eq:res_1) ------------------------------------------------------------------
-def _fit_closed_chs(xy: np.ndarray, ds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Knot abscissae (K+1,), positions (K+1, 2) and tangents (K+1, 2) of the fitted CHS."""
-    keep = np.concatenate(([True], (np.diff(xy, axis=0) != 0.0).any(axis=1)))
-    xy = xy[keep]
-    if len(xy) > 1 and (xy[-1] == xy[0]).all():
-        xy = xy[:-1]
-    if len(xy) < MIN_POINTS:
-        raise ValueError(f"xy needs at least {MIN_POINTS} distinct points, got {len(xy)}")
-    u, length = _initial_abscissae(xy, ds / 8.0)
-    n_seg = int(round(length / ds))
-    if n_seg < 4:
-        raise ValueError(f"ds = {ds} m leaves {n_seg} segments on a {length:.1f} m lap; need 4")
-    for _ in range(2):  # knots at equal arc length: resample, fit, measure, resample
-        s_knots = np.linspace(0.0, length, n_seg + 1)
-        points = _resample(xy, u, length, s_knots, 0.375 * ds)
-        tangents = _fit_tangents(s_knots, points, xy, u)
-        seg = _arc_lengths(s_knots, points, tangents, np.arange(n_seg), np.ones(n_seg))
-        u = _foot_abscissae(s_knots, points, tangents, seg, xy, exact=True)
-        length = float(seg.sum())
-    s_knots = np.linspace(0.0, length, n_seg + 1)
-    points = _resample(xy, u, length, s_knots, 0.375 * ds)
-    tangents = _fit_tangents(s_knots, points, xy, u)
-    for _ in range(FIT_ITERATIONS):  # parameter correction, the knots held
-        u = _foot_abscissae(s_knots, points, tangents, np.diff(s_knots), xy, exact=False)
-        previous, tangents = tangents, _fit_tangents(s_knots, points, xy, u)
-        if np.abs(tangents - previous).max() < 1e-5:
-            break
-    seg = _arc_lengths(s_knots, points, tangents, np.arange(n_seg), np.ones(n_seg))
-    return np.concatenate(([0.0], np.cumsum(seg))), points, tangents
-
-
-def _initial_abscissae(xy: np.ndarray, step: float) -> tuple[np.ndarray, float]:
-    """Chord length through points at least ``step`` apart (noise barely inflates it)."""
-    raw = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))))
-    picks = np.unique(np.searchsorted(raw, np.arange(0.0, raw[-1], step)))
-    closed = np.append(picks, 0)
-    chords = np.hypot(*np.diff(xy[closed], axis=0).T)
-    at_picks = np.concatenate(([0.0], np.cumsum(chords)))
-    u = np.interp(raw, np.append(raw[picks], raw[-1] + math.dist(xy[-1], xy[0])), at_picks)
-    return u, float(at_picks[-1])
-
-
-def _resample(xy: np.ndarray, u: np.ndarray, length: float, s_knots: np.ndarray,
-              window: float) -> np.ndarray:
-    """Knot positions: local quadratic regression in u of the points within ``window``."""
-    points = np.empty((len(s_knots), 2))
-    for i, c in enumerate(s_knots[:-1]):
-        d = (u - c + 0.5 * length) % length - 0.5 * length
-        w = window
-        sel = np.abs(d) <= w
-        while sel.sum() < 5:
-            w *= 1.5
-            sel = np.abs(d) <= w
-        basis = np.column_stack((np.ones(sel.sum()), d[sel], d[sel] ** 2))
-        points[i] = np.linalg.lstsq(basis, xy[sel], rcond=None)[0][0]
-    points[-1] = points[0]
-    return points
-
-
-def _fit_tangents(s_knots: np.ndarray, points: np.ndarray, xy: np.ndarray,
-                  u: np.ndarray) -> np.ndarray:
-    """Least-squares tangents dp/ds (eq:res_1), lightly pulled to central differences."""
-    n_seg = len(s_knots) - 1
-    diag, off, rhs = np.zeros(n_seg), np.zeros(n_seg), np.zeros((n_seg, 2))
-    chs.tangent_normal_equations(s_knots, points, u, xy, diag, off, rhs)
-    prior = (np.roll(points[:-1], -1, axis=0) - np.roll(points[:-1], 1, axis=0)) / (
-        2.0 * np.mean(np.diff(s_knots)))
-    lam = 1e-6 * max(float(diag.mean()), 1.0)  # fixes m where no point constrains it
-    m = np.empty((n_seg, 2))
-    chs.solve_cyclic_tridiagonal(diag + lam, off, rhs + lam * prior, m)
-    return np.vstack((m, m[:1]))
-
-
-def _arc_lengths(s_knots: np.ndarray, points: np.ndarray, tangents: np.ndarray,
-                 segments: np.ndarray, t_ends: np.ndarray) -> np.ndarray:
-    out = np.empty(len(segments))
-    chs.partial_arc_lengths(s_knots, points, tangents, segments.astype(np.int64),
-                            t_ends.astype(float), _GAUSS[0], _GAUSS[1], out)
-    return out
-
-
-def _foot_abscissae(s_knots: np.ndarray, points: np.ndarray, tangents: np.ndarray,
-                    seg: np.ndarray, xy: np.ndarray, exact: bool) -> np.ndarray:
-    """Abscissa of the foot of each of ``xy`` (N, 2) on a spline whose segments are ``seg``.
-
-    ``exact``: true arc length to the foot; else ``s_j + t * seg_j`` from its parameter t.
-    """
-    out = np.empty_like(xy)
-    chs.project_to_frenet(s_knots, points, tangents, xy, out)
-    j = np.clip(np.searchsorted(s_knots, out[:, 0], side="right") - 1, 0, len(seg) - 1)
-    t = (out[:, 0] - s_knots[j]) / np.diff(s_knots)[j]
-    along = _arc_lengths(s_knots, points, tangents, j, t) if exact else t * seg[j]
-    return np.concatenate(([0.0], np.cumsum(seg)))[j] + along

@@ -85,8 +85,23 @@ def _turn_handles(track: Track, lo: float = -np.inf, hi: float = np.inf) -> list
 
 
 def _bound_handle(track: Track):
+    if not getattr(track, "constant_width", True):  # the bounds follow the road's edges along s
+        return _line("black", "planner bounds b_yl(s) / b_yh(s)", ls="--", lw=0.8)
     return _line("black", f"planner bounds y = {track.bound_low:g} / {track.bound_high:g} m",
                  ls="--", lw=0.8)
+
+
+def _draw_bounds(ax, track: Track) -> None:
+    """The planners' lateral bounds on a y-against-s panel: lines, or curves along s."""
+    if getattr(track, "constant_width", True):
+        for bound in (track.bound_low, track.bound_high):
+            ax.axhline(bound, color="black", ls="--", lw=0.8)
+        return
+    lo, hi = ax.get_xlim()
+    s = np.linspace(lo, hi, 2000)
+    for bound in track.bounds(s):
+        ax.plot(s, bound, color="black", ls="--", lw=0.8)
+    ax.set_xlim(lo, hi)
 
 
 def _obstacle_labels(result: EpisodeResult) -> list[str]:
@@ -215,12 +230,17 @@ def _signal_legend(fig, handles: list, ncol: int = 3) -> None:
 
 def signals_vs_s(results: Sequence[EpisodeResult], track: Track,
                  s_range: tuple[float, float] | None = None, title: str = ""):
-    """y, V_x, delta, tau against s with turns shaded, one line per episode (fig:res_8)."""
-    fig = _figure(figsize=(9, 8.5), dpi=110, layout="constrained")
-    axes = fig.subplots(len(SIGNALS), 1, sharex=True)
+    """y, V_x, delta, tau against s with turns shaded, one line per episode (fig:res_8).
+
+    Episodes whose policy estimated the friction (``diagnostics["mu_hat"]``,
+    :mod:`planners.adaptive`) add a panel of the estimate against the plant's mu.
+    """
+    estimates = any("mu_hat" in getattr(r, "diagnostics", {}) for r in results)
+    fig = _figure(figsize=(9, 10.5 if estimates else 8.5), dpi=110, layout="constrained")
+    axes = fig.subplots(len(SIGNALS) + estimates, 1, sharex=True)
     lo, hi = s_range or (-np.inf, np.inf)
     handles = []
-    for ax, (ix, name, scale) in zip(axes, SIGNALS, strict=True):
+    for ax, (ix, name, scale) in zip(axes, SIGNALS, strict=False):
         _shade_turns(ax, track, lo, hi)
         for r, (colour, label) in zip(results, _line_styles(results), strict=True):
             s = r.states[:, IX_S]
@@ -230,13 +250,45 @@ def signals_vs_s(results: Sequence[EpisodeResult], track: Track,
                 handles.append(_line(colour, label, lw=1.0))
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
-    for bound in (track.bound_low, track.bound_high):
-        axes[0].axhline(bound, color="black", ls="--", lw=0.8)
+    _draw_bounds(axes[0], track)
+    if estimates:
+        handles += _draw_friction_estimate(axes[-1], results, track, lo, hi)
     axes[-1].set_xlabel("s [m] (distance along the centreline)")
     _signal_legend(fig, handles + _turn_handles(track, lo, hi) + [_bound_handle(track)])
     fig.suptitle(f"{title}: signals along the lap (shaded bands: turns)" if title else
                  "signals along the lap (shaded bands: turns)")
     return fig
+
+
+def _draw_friction_estimate(ax, results: Sequence[EpisodeResult], track: Track, lo: float,
+                            hi: float) -> list:
+    """Each episode's friction estimate with a +-2 std band, and its plant mu dashed.
+
+    Returns:
+        The legend entries of the panel.
+    """
+    _shade_turns(ax, track, lo, hi)
+    top = 0.9
+    for r, (colour, _) in zip(results, _line_styles(results), strict=True):
+        diagnostics = getattr(r, "diagnostics", {})
+        if "mu_hat" not in diagnostics:
+            continue
+        mu_hat = diagnostics["mu_hat"]
+        s = r.states[: len(mu_hat), IX_S]  # the estimate behind the action at each state
+        keep = (s >= lo) & (s <= hi)
+        ax.plot(s[keep], mu_hat[keep], lw=1.0, color=colour)
+        if "mu_std" in diagnostics:
+            band = 2.0 * diagnostics["mu_std"][keep]
+            ax.fill_between(s[keep], mu_hat[keep] - band, mu_hat[keep] + band, color=colour,
+                            alpha=0.08, lw=0)
+        if keep.any():
+            ax.hlines(r.spec.mu, s[keep][0], s[keep][-1], colors=colour, ls="--", lw=0.8)
+            top = max(top, float(np.max(mu_hat[keep])), r.spec.mu)
+    ax.set_ylim(0.0, top + 0.1)  # the bands start at +-2 std0 about the nominal mu
+    ax.set_ylabel("mu [-]")
+    ax.grid(alpha=0.3)
+    return [_line("grey", "friction estimate (band: +-2 std)", lw=1.0),
+            _line("grey", "plant mu", ls="--", lw=0.8)]
 
 
 def friction_turns(results: Sequence[EpisodeResult], track: Track):
@@ -262,8 +314,7 @@ def friction_turns(results: Sequence[EpisodeResult], track: Track):
             ax.set_ylabel(name)
             ax.grid(alpha=0.3)
         axes[0, col].set_title(f"turn {turn.number} (R {turn.min_radius:.1f} m)")
-        for bound in (track.bound_low, track.bound_high):
-            axes[0, col].axhline(bound, color="black", ls="--", lw=0.8)
+        _draw_bounds(axes[0, col], track)
         axes[-1, col].set_xlabel("s [m]")
     _signal_legend(fig, handles + _turn_handles(track, *_span(turns)) + [_bound_handle(track)],
                    ncol=4)
@@ -301,8 +352,7 @@ def parked_comparison(results: Sequence[EpisodeResult], track: Track):
         ax_v.plot(s[keep], r.states[keep, IX_VX], color=colour)
         if label is not None:
             handles.append(_line(colour, label))
-    for bound in (track.bound_low, track.bound_high):
-        ax_y.axhline(bound, color="black", ls="--", lw=0.8)
+    _draw_bounds(ax_y, track)
     ax_y.set_ylabel("y [m]")
     ax_v.set_ylabel("V_x [m/s]")
     ax_v.set_xlabel("s [m]")

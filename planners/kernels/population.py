@@ -13,13 +13,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ga_drive_env.kernels.chs import wrap_s
 from ga_drive_env.kernels.cost import (
     ego_gaps,
     input_constraint_terms,
     input_terms,
     obstacle_cost,
     stage_sum,
-    state_constraint_terms,
+    state_constraint_terms_at,
     state_terms,
 )
 from ga_drive_env.state import (
@@ -42,6 +43,7 @@ from planners.kernels.planner_model import (
     R_U2,
     R_X,
     advance,
+    interpolate,
     population_work,
     stop_candidate,
 )
@@ -68,6 +70,24 @@ def _obstacle_costs(work, obstacles, track, cp, x, gaps, out):
         out[j] = obstacle_cost(gaps, cp)
 
 
+@njit(cache=True, error_model="numpy")
+def _lateral_bounds(work, track, cp, cell, low, high):
+    """The road's bounds b_yl(s), b_yh(s) at every candidate's abscissa into ``low``, ``high``.
+
+    Run only on a road whose width varies (on a constant one the bounds are the scalars
+    ``cp.b_yl``, ``cp.b_yh``): the table cells in a vectorised loop, as the model's
+    (:func:`planners.kernels.planner_model.interpolate`), then the gathers, two per side,
+    in a scalar one; the table's ``dw_left``, ``dw_right`` are then sampled like ``theta``.
+    """
+    last = track.theta.shape[0] - 1.000001
+    for j in range(work.shape[1]):  # vectorised
+        u = wrap_s(work[R_X + IX_S, j], track.length) / track.ds
+        cell[j] = min(u, last) if u >= 0.0 else 0.0
+    for j in range(work.shape[1]):  # the gathers
+        low[j] = cp.b_yl - interpolate(track.dw_right, cell[j])
+        high[j] = cp.b_yh + interpolate(track.dw_left, cell[j])
+
+
 @njit(cache=True, error_model="numpy")  # no ZeroDivisionError check, which stops vectorising
 def population_cost(x0, inputs, v_ref, predictions, model_dt, n_sub, track, vp, tyre, cp,
                     costs):
@@ -85,7 +105,7 @@ def population_cost(x0, inputs, v_ref, predictions, model_dt, n_sub, track, vp, 
         predictions: (N + 1, K, NO) obstacles at each step.
         model_dt: model step [s].
         n_sub: model steps per horizon step.
-        track: track table.
+        track: track table (heading, curvature, and the lateral bounds along s).
         vp: vehicle kernel parameters.
         tyre: :class:`planners.kernels.planner_model.TyreTable` of ``vp``.
         cp: cost kernel parameters.
@@ -99,8 +119,14 @@ def population_cost(x0, inputs, v_ref, predictions, model_dt, n_sub, track, vp, 
     costs[:] = 0.0
     x = np.empty(NX)
     gaps = np.empty(predictions.shape[1])
+    low = np.full(n_cand, cp.b_yl)  # lateral bounds at each candidate's s
+    high = np.full(n_cand, cp.b_yh)
+    cell = np.empty(n_cand)
+    varying_width = track.dw_left.shape[0] > 1 or track.dw_right.shape[0] > 1
     for k in range(n_steps + 1):
         _obstacle_costs(work, predictions[k], track, cp, x, gaps, l_obs)
+        if varying_width:
+            _lateral_bounds(work, track, cp, cell, low, high)
         last = k == n_steps
         for j in range(n_cand):
             raw[IU_DDELTA, j] = inputs[j, min(k, n_steps - 1), IU_DDELTA]
@@ -113,7 +139,7 @@ def population_cost(x0, inputs, v_ref, predictions, model_dt, n_sub, track, vp, 
             u2 = raw[IU_DTAU, j]
             l_state = state_terms(y, work[R_X + IX_VX, j], work[R_X + IX_VY, j],
                                   work[R_X + IX_OMEGA, j], delta, tau, v_ref, cp)
-            l_cnstr = state_constraint_terms(y, delta, tau, cp)
+            l_cnstr = state_constraint_terms_at(y, delta, tau, low[j], high[j], cp)
             if last:  # eq:GA_cost6: no input at step N
                 step[j] = stage_sum(l_state, 0.0, l_cnstr, 0.0, l_obs[j], cp.dt)
             else:  # eq:GA_cost1

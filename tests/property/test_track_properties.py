@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ga_drive_env.cost import CostWeights
 from ga_drive_env.kernels import chs
+from ga_drive_env.kernels.cost import lateral_bounds
+from ga_drive_env.tracks.track import Track
+from ga_drive_env.vehicle import default_vehicle
 
 FAST = settings(max_examples=60, deadline=None)
 abscissae = st.floats(-5_000.0, 5_000.0, allow_nan=False)
@@ -60,3 +65,45 @@ def test_circle_projection_matches_polar_coordinates(circle_track, circle_radius
     ds = (float(s) - angle * circle_radius + 0.5 * circle_track.length) % circle_track.length
     assert abs(ds - 0.5 * circle_track.length) < 0.02
     assert abs(float(offset) - y) < 0.005
+
+
+# --- road width along s (docs/design.md §2.4) -------------------------------------------------
+
+@FAST
+@given(s=abscissae)
+def test_constant_road_bounds_are_the_scalars_bit_for_bit(urban_lap, s):
+    table = urban_lap.table()
+    assert chs.width_offsets(table, s) == (0.0, 0.0)
+    cp = CostWeights().kernel(default_vehicle(), (urban_lap.bound_low, urban_lap.bound_high))
+    assert lateral_bounds(table, s, cp) == (cp.b_yl, cp.b_yh)
+
+
+@FAST
+@given(value=st.floats(-10.0, 10.0, allow_nan=False), i=st.integers(0, 10_000),
+       f=st.floats(0.0, 1.0))
+def test_one_entry_table_array_is_a_constant(value, i, f):
+    assert chs.table_value(np.array([value]), i, f) == value
+
+
+@FAST
+@given(s=abscissae)
+def test_varying_width_table_follows_the_knots(urban_lap, s):
+    length = urban_lap.length
+    k = urban_lap.s_knots
+    track = dataclasses.replace(urban_lap, width_left=3.0 + np.sin(2 * np.pi * k / length),
+                                width_right=2.5 + 0.5 * np.cos(6 * np.pi * k / length))
+    dw_left, dw_right = chs.width_offsets(track.table(), s)
+    left, right = track.half_widths(s)
+    assert abs(dw_left + 2.75 - float(left)) < 1e-3
+    assert abs(dw_right + 2.75 - float(right)) < 1e-3
+
+
+@settings(max_examples=8, deadline=None)
+@given(sigma=st.floats(0.0, 1.0), seed=st.integers(0, 2**16), n=st.integers(150, 1500))
+def test_noisy_circle_fit_keeps_its_length(sigma, seed, n):
+    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    xy = 40.0 * np.column_stack((np.cos(a), np.sin(a)))
+    xy += np.random.default_rng(seed).normal(0.0, sigma, xy.shape)
+    track = Track.from_points(xy)
+    assert abs(track.length / (2 * np.pi * 40.0) - 1.0) < 0.01
+    assert track.fit_report.rms_residual < 2.0 * sigma + 0.01

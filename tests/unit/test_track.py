@@ -9,8 +9,9 @@ import pickle
 import numpy as np
 import pytest
 
+from ga_drive_env.kernels import chs
 from ga_drive_env.kernels.chs import wrap_angle
-from ga_drive_env.tracks.track import EARTH_RADIUS, URBAN_LAP_KNOTS_CSV, Track, load_track
+from ga_drive_env.tracks.track import URBAN_LAP_KNOTS_CSV, Track, load_track
 from ga_drive_env.tracks.urban_lap import URBAN_LAP_DESIGN, synthesise_survey, urban_lap_centreline
 
 
@@ -142,6 +143,89 @@ def test_edges_lie_half_a_road_width_either_side(urban_lap):
     np.testing.assert_allclose(y_right, -2.75, atol=1e-6)
 
 
+# --- road width along s (docs/design.md §2.4) --------------------------------------------------
+
+def widened(track: Track, left, right) -> Track:
+    """``track`` with knot widths given by functions of s."""
+    s = track.s_knots
+    return dataclasses.replace(track, width_left=left(s), width_right=right(s))
+
+
+def test_constant_road_gives_the_scalars_exactly(urban_lap):
+    s = np.linspace(-30.0, 900.0, 1001)
+    left, right = urban_lap.half_widths(s)
+    low, high = urban_lap.bounds(s)
+    assert (left == 2.75).all() and (right == 2.75).all()
+    assert (low == urban_lap.bound_low).all() and (high == urban_lap.bound_high).all()
+    table = urban_lap.table()
+    assert table.dw_left is chs.NO_WIDTH_OFFSET and table.dw_right is chs.NO_WIDTH_OFFSET
+    for si in (0.0, 17.3, 449.99, 1234.5):
+        assert chs.width_offsets(table, si) == (0.0, 0.0)
+
+
+def test_widths_are_linear_between_knots_and_bounds_keep_the_margins(urban_lap):
+    length = urban_lap.length
+    track = widened(urban_lap, lambda s: 3.0 + np.sin(2 * np.pi * s / length),
+                    lambda s: 3.0 + 0.5 * np.cos(4 * np.pi * s / length))
+    s = np.linspace(0.0, 3 * length, 2000)
+    left, right = track.half_widths(s)
+    knots = track.s_knots
+    np.testing.assert_allclose(left, np.interp(s % length, knots, track.width_left), atol=1e-12)
+    low, high = track.bounds(s)
+    np.testing.assert_allclose(high, left - 1.0, atol=1e-12)  # margin 2.75 - 1.75
+    np.testing.assert_allclose(low, -(right - 1.0), atol=1e-12)
+    # the kernels' table follows the same widths, to the table's linear interpolation
+    table = track.table()
+    offsets = np.array([chs.width_offsets(table, si) for si in s])
+    np.testing.assert_allclose(offsets[:, 0] + 2.75, left, atol=2e-5)
+    np.testing.assert_allclose(offsets[:, 1] + 2.75, right, atol=2e-5)
+
+
+def test_edges_follow_the_widths(urban_lap):
+    length = urban_lap.length
+    track = widened(urban_lap, lambda s: 2.5 + 0.5 * np.sin(2 * np.pi * s / length),
+                    lambda s: np.full_like(s, 3.5))
+    left, right = track.edges(spacing=1.0)
+    s_left, y_left = track.to_frenet(left[:, 0], left[:, 1])
+    _, y_right = track.to_frenet(right[:, 0], right[:, 1])
+    expected, _ = track.half_widths(s_left)
+    np.testing.assert_allclose(y_left, expected, atol=1e-6)
+    np.testing.assert_allclose(y_right, -3.5, atol=1e-6)
+
+
+@pytest.mark.parametrize(("field", "value", "problem"), [
+    ("width_left", np.ones(5), "width_left"),
+    ("width_right", "nan", "width_right"),
+    ("width_left", 0.9, "margin"),  # below the 1 m margin: the bound would leave the road
+])
+def test_invalid_widths_raise_naming_the_field(urban_lap, field, value, problem):
+    n = urban_lap.s_knots.shape[0]
+    arr = value if isinstance(value, np.ndarray) else np.full(n, float(value))
+    with pytest.raises(ValueError, match=problem) as info:
+        dataclasses.replace(urban_lap, **{field: arr})
+    assert field in str(info.value)
+
+
+def test_open_width_array_raises(urban_lap):
+    w = np.full(urban_lap.s_knots.shape[0], 3.0)
+    w[-1] = 3.5
+    with pytest.raises(ValueError, match="closed"):
+        dataclasses.replace(urban_lap, width_left=w)
+
+
+def test_knots_csv_with_widths_round_trips_exactly(tmp_path, urban_lap):
+    length = urban_lap.length
+    track = widened(urban_lap, lambda s: 2.5 + np.cos(np.pi * s / length) ** 2,
+                    lambda s: 3.0 + 0 * s)
+    path = tmp_path / "wide.csv"
+    track.write_knots_csv(path)
+    back = Track.from_csv(path)
+    np.testing.assert_array_equal(back.width_left, track.width_left)
+    np.testing.assert_array_equal(back.width_right, track.width_right)
+    clone = pickle.loads(pickle.dumps(track))
+    assert not clone.width_left.flags.writeable
+
+
 # --- constructors and CSV ----------------------------------------------------------------------
 
 def test_csv_of_points_gives_the_same_fit_as_from_points(tmp_path, make_circle_xy):
@@ -156,20 +240,6 @@ def test_csv_of_points_gives_the_same_fit_as_from_points(tmp_path, make_circle_x
     # the fit is exact to ~1 mm, so the symmetric Hausdorff distance is set by the gaps
     # between the points: half the spacing, 2 pi R / 800 / 2 = 7.85 cm
     assert from_file.fit_hausdorff == pytest.approx(math.pi * 20.0 / 800, abs=0.002)
-
-
-def test_lat_lon_csv_is_projected_to_metres(tmp_path, make_circle_xy):
-    lat0, lon0, radius = 45.5027, 9.1563, 60.0  # Milan, a 60 m ring
-    xy = make_circle_xy(radius, 600)
-    lat = lat0 + np.degrees(xy[:, 1] / EARTH_RADIUS)
-    lon = lon0 + np.degrees(xy[:, 0] / (EARTH_RADIUS * math.cos(math.radians(lat0))))
-    path = tmp_path / "gps.csv"
-    np.savetxt(path, np.column_stack((lat, lon)), delimiter=",", header="lat,lon",
-               comments="", fmt="%.10f")
-    track = Track.from_csv(path)
-    assert track.length == pytest.approx(2 * math.pi * radius, rel=1e-3)
-    np.testing.assert_allclose(1.0 / track.curvature(np.linspace(0, track.length, 50)),
-                               radius, rtol=0.01)
 
 
 def test_knots_csv_round_trip_is_exact(tmp_path, urban_lap):
@@ -197,6 +267,16 @@ def test_malformed_csv_raises_naming_file_and_problem(tmp_path, content, problem
     assert "broken.csv" in str(info.value)
 
 
+def test_from_points_reports_the_fit(make_circle_xy):
+    track = Track.from_points(make_circle_xy(20.0, 800))
+    report = track.fit_report
+    assert report.method == "direct" and report.n_points == report.n_used == 800
+    assert report.rms_residual < 0.01 and report.max_residual < 0.01
+    assert "direct fit of 800/800 points" in report.summary()
+    radius, _ = track.smallest_radius()
+    assert radius == pytest.approx(20.0, rel=0.01)
+
+
 def test_from_points_rejects_bad_input(make_circle_xy):
     with pytest.raises(ValueError, match="xy"):
         Track.from_points(np.zeros((50, 3)))
@@ -204,6 +284,10 @@ def test_from_points_rejects_bad_input(make_circle_xy):
         Track.from_points(make_circle_xy(10.0, 100), ds=-1.0)
     with pytest.raises(ValueError, match="bound_high"):
         Track.from_points(make_circle_xy(10.0, 100), bound_high=3.0)
+    with pytest.raises(ValueError, match="smoothing"):
+        Track.from_points(make_circle_xy(10.0, 100), smoothing=-1.0)
+    with pytest.raises(ValueError, match="width_left"):
+        Track.from_points(make_circle_xy(10.0, 100), width_left=np.ones(99))
 
 
 def test_load_track_accepts_name_path_or_track(tmp_path, urban_lap):
