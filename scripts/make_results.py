@@ -1,6 +1,7 @@
 """Produce docs/results.md, its figures and the README's results block.
 
     python -m scripts.make_results --workers 2
+    python -m scripts.make_results --backend ray --ray-address HEAD:6379   # on a Ray cluster
     python -m scripts.make_results --rebuild    # the documents again, from docs/results/
 
 Runs the paper's four experiments (lap, friction, parked, traffic at the paper's speeds and
@@ -9,6 +10,9 @@ extra is installed; hand-written discussion comes from docs/discussion.md, the h
 section from docs/highway/results.md. ``--rebuild`` runs nothing: it writes results.md and
 the README block again from the last run's metrics.json and run.json (after editing the
 discussion), with that run's command and machine.
+
+Options are checked before the first episode (exit 2). A run stopped by Ctrl-C (exit 130)
+or with failed episodes (listed by configuration, exit 1) writes no documents.
 """
 
 from __future__ import annotations
@@ -23,8 +27,10 @@ from pathlib import Path
 
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.tracks.track import Track
+from planners.cli.evaluate import check_seeds, check_sweep, missing_modules
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
+from planners.evaluation.pool import BACKENDS
 from planners.evaluation.report import read_metrics, write_metrics, write_summary
 from planners.evaluation.results_doc import (
     machine_line,
@@ -54,7 +60,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     p = argparse.ArgumentParser(prog="make_results", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=2,
+                   help="pool processes (capped at min(episodes, cores)), or Ray tasks at once")
+    p.add_argument("--backend", choices=BACKENDS, default="pool",
+                   help="pool (default) or ray: every episode a Ray task (docs/ray.md)")
+    p.add_argument("--ray-address",
+                   help="ray: the cluster's HEAD:PORT (default: RAY_ADDRESS, else a local Ray)")
+    p.add_argument("--threads", type=int, help="numba threads per episode (default 1)")
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--policy", nargs="+", help="default: every available policy")
     p.add_argument("--docs", type=Path, default=Path("docs"))
@@ -70,10 +82,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         run = json.loads(run_path.read_text())
         metrics = read_metrics(data_dir / "metrics.json")
     else:
+        try:
+            config = sweep_config(args)
+        except ValueError as err:
+            p.error(str(err))
         run = {"command": "python -m scripts.make_results " + shlex.join(
                    sys.argv[1:] if argv is None else list(argv)),
                "machine": machine_line()}
-        metrics = run_and_plot(args)
+        try:
+            metrics = run_and_plot(args, config)
+        except KeyboardInterrupt:  # outside the sweep (Ray start-up, figures)
+            print("interrupted", file=sys.stderr)
+            return 130
+        if isinstance(metrics, int):
+            return metrics
         run_path.write_text(json.dumps(run, indent=2))
     policies = list(dict.fromkeys(m["policy"] for m in metrics))
     base = "figures/ga-mpc"
@@ -104,12 +126,51 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def run_and_plot(args: argparse.Namespace) -> list[dict]:
-    """Run the experiments, write metrics, summary and figures; the episodes' metric rows."""
+def sweep_config(args: argparse.Namespace) -> EvalConfig:
+    """The experiments' EvalConfig, every option checked (ValueError naming it)."""
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.threads is not None and args.threads < 1:
+        raise ValueError(f"--threads must be >= 1, got {args.threads}")
+    if args.backend != "ray" and args.ray_address:
+        raise ValueError("--ray-address only applies to --backend ray")
+    if args.backend == "ray" and missing_modules(("ray",)):
+        from planners.evaluation.ray_backend import INSTALL_HINT
+
+        raise ValueError(INSTALL_HINT)
+    check_seeds(args.seeds)
     policies = tuple(args.policy) if args.policy else available_policies()
     config = EvalConfig(policies=policies, scenarios=SCENARIO_NAMES, v_refs=None,
                         seeds=tuple(args.seeds), workers=args.workers)
-    results = evaluate(config)
+    check_sweep(config)
+    return config
+
+
+def run_and_plot(args: argparse.Namespace, config: EvalConfig | None = None
+                 ) -> list[dict] | int:
+    """Run the experiments, write metrics, summary and figures; the episodes' metric rows.
+
+    Returns the exit code instead when interrupted (130), when episodes failed (1) or Ray
+    could not run them (2); nothing is written then.
+    """
+    config = config or sweep_config(args)
+    try:
+        results = evaluate(config, backend=args.backend, ray_address=args.ray_address,
+                           threads=args.threads)
+    except (ConnectionError, ImportError, ValueError) as err:  # Ray: no cluster, no CPUs
+        print(f"make_results: error: {err}", file=sys.stderr)
+        return 2
+    if results.interrupted:
+        print(f"interrupted: {len(results)} of {len(config.episodes())} episodes finished; "
+              "no documents written", file=sys.stderr)
+        return 130
+    if results.failures:
+        print(f"{len(results.failures)} episodes failed, no documents written:",
+              file=sys.stderr)
+        for failure in results.failures:
+            print(f"  {failure}\n{failure.traceback}", file=sys.stderr)
+        return 1
+    policies = config.policies
     data_dir = args.docs / "results"
     write_metrics(results, data_dir)
     write_summary(results, data_dir, "ga-drive results")

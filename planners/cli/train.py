@@ -2,6 +2,7 @@
 
 ga-drive-train --out results/train_ppo                        # the shipped PPO (seed 0)
 ga-drive-train --seeds 0 1 2 --workers 2 --out results/train_seeds   # one run per seed
+ga-drive-train --seeds 0 1 2 --backend ray --out results/train_seeds  # one Ray task per seed
 ga-drive-train --algorithm sac --timesteps 300000 --n-envs 4 --out results/train_sac
 """
 
@@ -9,12 +10,31 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
+import os
 import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from planners.evaluation.pool import BACKENDS, worker_count
 from planners.rl.train import TrainConfig
+
+RL_EXTRA_HINT = "pip install torch==2.13.0 && pip install -e '.[rl]'"
+"""How to install SB3 and torch (the ``rl`` extra; torch first, the CPU build)."""
+
+
+def missing_modules(names: Sequence[str]) -> list[str]:
+    """The modules of ``names`` that cannot be imported here (found without importing)."""
+    missing = []
+    for name in names:
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):  # a parent package missing, or blocked
+            found = False
+        if not found:
+            missing.append(name)
+    return missing
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,7 +56,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=d.seed, help="seed of one run")
     p.add_argument("--seeds", nargs="+", type=int,
                    help="one run per seed, each in OUT/seed<N>, and a summary of the seeds")
-    p.add_argument("--workers", type=int, default=1, help="runs in parallel with --seeds")
+    p.add_argument("--workers", type=int,
+                   help="runs in parallel with --seeds (pool default 1, capped at min(runs, "
+                        "cores); ray default: all cores of a local Ray, no limit on a cluster)")
+    p.add_argument("--backend", choices=BACKENDS, default="pool",
+                   help="pool: this process or a process pool (default); ray: each run a Ray "
+                        "task (needs the 'ray' extra; docs/ray.md)")
+    p.add_argument("--ray-address",
+                   help="ray: the cluster's HEAD:PORT (default: RAY_ADDRESS, else a local Ray)")
     p.add_argument("--eval-freq", type=int, default=d.eval_freq)
     p.add_argument("--n-steps", type=int, default=d.n_steps, help="PPO rollout per car")
     p.add_argument("--batch-size", type=int, default=d.batch_size)
@@ -64,29 +91,64 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for s in seeds] if args.seeds is not None else [cfg]
     except (TypeError, ValueError) as err:
         p.error(str(err))
-    if args.workers < 1:
+    if args.seeds is not None and len(set(args.seeds)) != len(args.seeds):
+        p.error(f"--seeds must be distinct (one folder per seed), got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
         p.error(f"--workers must be >= 1, got {args.workers}")
+    if args.backend != "ray" and args.ray_address:
+        p.error("--ray-address only applies to --backend ray")
     if Path(args.out).exists() and not args.overwrite:
         p.error(f"--out {args.out} exists; choose a new folder or pass --overwrite")
-    try:
-        import stable_baselines3  # noqa: F401
-        import torch  # noqa: F401
-    except ImportError:
-        p.exit(2, "ga-drive-train needs the 'rl' extra: pip install torch==2.13.0 && "
-                  "pip install -e '.[rl]'\n")
-    from planners.rl.study import train_runs
+    missing = missing_modules(("torch", "stable_baselines3"))
+    if missing:
+        p.exit(2, f"ga-drive-train needs the 'rl' extra ({', '.join(missing)} missing): "
+                  f"{RL_EXTRA_HINT}\n")
+    if args.backend == "ray" and missing_modules(("ray",)):
+        from planners.evaluation.ray_backend import INSTALL_HINT
 
-    results = train_runs(runs, workers=args.workers, progress=not args.quiet)
-    if results.interrupted:
-        print(f"interrupted: {len(results)} of {len(runs)} runs finished", file=sys.stderr)
+        p.exit(2, f"ga-drive-train: {INSTALL_HINT}\n")
+    try:
+        return run(args, runs)
+    except KeyboardInterrupt:  # outside the runs (Ray start-up, the summary)
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def run(args: argparse.Namespace, runs: Sequence[TrainConfig]) -> int:
+    """Train the runs, print each one's result, the failures and the seeds' summary."""
+    from planners.rl.study import seed_summary, train_runs
+
+    workers = args.workers
+    if args.backend == "pool":
+        workers = workers or 1
+        used = worker_count(workers, len(runs))
+        print(f"training {len(runs)} run{'s' if len(runs) > 1 else ''} "
+              f"{'in this process' if used == 1 else f'in {used} worker processes'}"
+              + ("" if used == workers else
+                 f" (--workers {workers} capped at min(runs, cores) = {used})"),
+              file=sys.stderr)
+    elif workers is None:
+        from planners.evaluation.ray_backend import resolve_address
+
+        workers = len(runs) if resolve_address(args.ray_address) else (os.cpu_count() or 1)
+    try:
+        results = train_runs(runs, workers=workers, progress=not args.quiet,
+                             backend=args.backend, ray_address=args.ray_address)
+    except ConnectionError as err:  # Ray: no cluster at the address
+        print(f"ga-drive-train: error: {err}", file=sys.stderr)
+        return 2
     for r in results:
         print(f"{r.out}: {r.timesteps} steps in {r.wall_time_s:.0f} s "
               f"({r.steps_per_s:.0f} steps/s); best model {r.best_model}")
+    for failure in results.failures:
+        print(f"failed: {failure}\n{failure.traceback}", file=sys.stderr)
+    if results.interrupted:
+        print(f"interrupted: {len(results)} of {len(runs)} runs finished", file=sys.stderr)
     if args.seeds is not None and results:
-        from planners.rl.study import seed_summary
-
         print(seed_summary(results, Path(args.out)))
-    return 130 if results.interrupted else 0
+    if results.interrupted:
+        return 130
+    return 1 if results.failures else 0
 
 
 if __name__ == "__main__":

@@ -76,6 +76,27 @@ def write_metrics(results: Sequence[EpisodeResult], out_dir: Path,
     return [json_path, csv_path]
 
 
+class MetricsAppender:
+    """Appends each finished episode's row to a metrics CSV as it comes (``on_result``).
+
+    The file is started afresh with the header of ``table``; each row is flushed at once, so
+    an interrupted or killed run keeps the episodes it finished (in finishing order;
+    :func:`write_metrics` rewrites the file in sweep order at the end).
+    """
+
+    def __init__(self, path: Path, table: Sequence[Metric] = METRICS) -> None:
+        self.path = path
+        self.fields = [m.name for m in table]
+        with path.open("w", newline="") as fh:
+            csv.DictWriter(fh, fieldnames=self.fields).writeheader()
+
+    def __call__(self, index: int, result: EpisodeResult) -> None:
+        """Append the row of ``result`` (``index``: its place in the sweep, unused)."""
+        with self.path.open("a", newline="") as fh:
+            csv.DictWriter(fh, fieldnames=self.fields, extrasaction="ignore").writerow(
+                result.metrics)
+
+
 def read_metrics(path: Path) -> list[dict]:
     """The metric rows of a metrics.json (:func:`write_metrics`), infinities restored."""
     def value(v):

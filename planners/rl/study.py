@@ -1,14 +1,20 @@
 """Training studies: several runs (e.g. seeds) in a process pool, and their summary.
 
 :func:`train_runs` runs each :class:`~planners.rl.train.TrainConfig` in its own worker of the
-evaluation pool (one numba thread each, Ctrl-C keeps the finished runs). :func:`seed_summary`
-evaluates each run's best model on the acceptance episodes at 8 m/s, writes ``seeds.md``
-and ``learning_curves.png`` (mean and band of the periodic evaluations) into the study
-folder, and returns the table.
+evaluation pool or as its own Ray task (one numba thread each, Ctrl-C keeps the finished
+runs, a run that fails is reported by its seed and does not stop the others). A Ray task on
+another machine trains into a temporary folder there and sends the files back, so every
+run's folder ends up under its ``out`` on this machine, shared file system or not.
+:func:`seed_summary` evaluates each run's best model on the acceptance episodes at 8 m/s,
+writes ``seeds.md`` and ``learning_curves.png`` (mean and band of the periodic evaluations)
+into the study folder, and returns the table.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import socket
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,16 +30,69 @@ def _train_quietly(cfg: TrainConfig) -> TrainResult:
     return train(cfg, progress=False)
 
 
-def train_runs(runs: Sequence[TrainConfig], workers: int = 1,
-               progress: bool = True) -> JobResults:
-    """Train each run; one at a time in this process, or ``workers`` at a time in a pool."""
-    if len(runs) == 1:
+def _train_task(cfg: TrainConfig, host: str) -> tuple[TrainResult, dict[str, bytes] | None]:
+    """A Ray task: train ``cfg``; its files too when not on ``host`` (the caller's machine).
+
+    On ``host`` the run writes its folder in place; elsewhere it trains into a temporary
+    folder and returns the files as ``{relative path: bytes}``.
+    """
+    if socket.gethostname() == host:
+        return train(cfg, progress=False), None
+    with tempfile.TemporaryDirectory(prefix="ga-drive-train-") as tmp:
+        result = train(dataclasses.replace(cfg, out=tmp), progress=False)
+        files = {p.relative_to(tmp).as_posix(): p.read_bytes()
+                 for p in Path(tmp).rglob("*") if p.is_file()}
+    return result, files
+
+
+def _landed(result: TrainResult, files: dict[str, bytes] | None, out: Path) -> TrainResult:
+    """``result`` with its files written under ``out`` (when they came back from a task)."""
+    if files is None:
+        return result
+    for name, data in files.items():
+        path = out / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    return dataclasses.replace(result, out=out,
+                               best_model=out / result.best_model.relative_to(result.out),
+                               final_model=out / result.final_model.relative_to(result.out))
+
+
+def train_runs(runs: Sequence[TrainConfig], workers: int = 1, progress: bool = True, *,
+               backend: str = "pool", ray_address: str | None = None) -> JobResults:
+    """Train each run; one at a time here, ``workers`` at a time in a pool, or on Ray.
+
+    Args:
+        runs: one config per run, each with its own ``out``.
+        workers: pool processes (capped at the runs and cores), or Ray tasks at once.
+        progress: a bar (of steps for a single run here, of runs otherwise).
+        backend: ``"pool"`` or ``"ray"`` (:func:`planners.evaluation.pool.run_jobs`).
+        ray_address: the Ray cluster (default ``RAY_ADDRESS``, else a local Ray).
+
+    Returns:
+        The finished runs' results in run order, with ``interrupted`` and ``failures``.
+    """
+    labels = [f"seed {cfg.seed} ({cfg.out})" for cfg in runs]
+    if backend == "pool" and len(runs) == 1:
         try:
             return JobResults([train(runs[0], progress=progress)])
         except KeyboardInterrupt:
             return JobResults([], interrupted=True)
-    return run_jobs(_train_quietly, [(cfg,) for cfg in runs], workers,
-                    [f"seed {cfg.seed}" for cfg in runs], progress=progress)
+    if backend == "pool":
+        return run_jobs(_train_quietly, [(cfg,) for cfg in runs], workers, labels,
+                        progress=progress)
+    outs = [Path(cfg.out).absolute() for cfg in runs]
+    jobs = [(dataclasses.replace(cfg, out=str(out)), socket.gethostname())
+            for cfg, out in zip(runs, outs, strict=True)]
+    landed: dict[int, TrainResult] = {}
+
+    def land(index: int, returned: tuple) -> None:  # as each run finishes: Ctrl-C keeps it
+        landed[index] = _landed(*returned, outs[index])
+
+    done = run_jobs(_train_task, jobs, workers, labels, progress=progress, on_result=land,
+                    backend="ray", ray_address=ray_address)
+    return JobResults([landed[i] for i in done.indices], done.interrupted, done.failures,
+                      done.indices)
 
 
 def seed_summary(results: Sequence[TrainResult], out: Path) -> str:
