@@ -2,10 +2,15 @@
 
 A policy string is ``NAME`` or ``NAME:ARG``, split at the first colon:
 
-* ``ga-mpc``, ``mppi``, ``pure-pursuit``: ``ARG`` is a comma-separated list of ``field=value``
-  options for the planner's config dataclass (:class:`planners.ga_mpc.GAConfig`,
-  :class:`planners.mppi.MPPIConfig`, :class:`planners.pure_pursuit.PurePursuitConfig`), e.g.
+* ``ga-mpc``, ``mppi``, ``pure-pursuit``, ``nmpc``: ``ARG`` is a comma-separated list of
+  ``field=value`` options for the planner's config dataclass (:class:`planners.ga_mpc.GAConfig`,
+  :class:`planners.mppi.MPPIConfig`, :class:`planners.pure_pursuit.PurePursuitConfig`,
+  :class:`planners.nmpc.NMPCConfig`; ``nmpc`` needs the ``nmpc`` extra), e.g.
   ``ga-mpc:n_pop=100,n_gen=20`` or ``pure-pursuit:lookahead_time=1.2``.
+* ``ga-mpc-adaptive``, ``mppi-adaptive``: the same planners with an online friction estimate
+  (:mod:`planners.adaptive`); options are the planner's plus the estimator's
+  (:class:`planners.estimation.FrictionEstimatorConfig`), e.g.
+  ``ga-mpc-adaptive:load_gate=0.2,n_pop=100``.
 * ``ppo``: the shipped PPO model; ``ppo:PATH`` / ``sac:PATH``: any SB3 zip. ``ARG`` is the
   path, verbatim (it may contain ``:``, ``=`` and ``,``). SB3 policies take no options.
 
@@ -74,6 +79,42 @@ def _pure_pursuit(context: PolicyContext, config: Any) -> Policy:
     return PurePursuitPolicy(context, config)
 
 
+def _ga_mpc_adaptive_config() -> type:
+    from planners.adaptive import GaMpcAdaptiveConfig
+
+    return GaMpcAdaptiveConfig
+
+
+def _ga_mpc_adaptive(context: PolicyContext, config: Any) -> Policy:
+    from planners.adaptive import GaMpcAdaptivePolicy
+
+    return GaMpcAdaptivePolicy(context, config)
+
+
+def _mppi_adaptive_config() -> type:
+    from planners.adaptive import MppiAdaptiveConfig
+
+    return MppiAdaptiveConfig
+
+
+def _mppi_adaptive(context: PolicyContext, config: Any) -> Policy:
+    from planners.adaptive import MppiAdaptivePolicy
+
+    return MppiAdaptivePolicy(context, config)
+
+
+def _nmpc_config() -> type:
+    from planners.nmpc import NMPCConfig
+
+    return NMPCConfig
+
+
+def _nmpc(context: PolicyContext, config: Any) -> Policy:
+    from planners.nmpc.policy import NmpcPolicy  # needs the nmpc extra (CasADi)
+
+    return NmpcPolicy(context, config)
+
+
 def _shipped_ppo(context: PolicyContext, config: Any) -> Policy:
     from planners.rl.policy import Sb3Policy, shipped_model_path
 
@@ -92,6 +133,9 @@ class PolicyEntry(NamedTuple):
 POLICIES: dict[str, PolicyEntry] = {
     "ga-mpc": PolicyEntry(_ga_mpc, _ga_mpc_config),
     "mppi": PolicyEntry(_mppi, _mppi_config),
+    "nmpc": PolicyEntry(_nmpc, _nmpc_config),
+    "ga-mpc-adaptive": PolicyEntry(_ga_mpc_adaptive, _ga_mpc_adaptive_config),
+    "mppi-adaptive": PolicyEntry(_mppi_adaptive, _mppi_adaptive_config),
     "pure-pursuit": PolicyEntry(_pure_pursuit, _pure_pursuit_config),
     "ppo": PolicyEntry(_shipped_ppo, None),
 }

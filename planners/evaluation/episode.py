@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -23,7 +23,7 @@ from ga_drive_env.scenarios import get_scenario
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
 from planners.evaluation.metrics import episode_metrics
-from planners.evaluation.pool import run_jobs
+from planners.evaluation.pool import JobResults, run_jobs
 from planners.registry import make_policy, validate_policy_name
 
 
@@ -62,6 +62,9 @@ class EpisodeResult:
         termination: why the episode ended.
         metrics: :func:`planners.evaluation.metrics.episode_metrics` plus the spec's fields.
         obstacle_names: names of the obstacles in column order.
+        diagnostics: (T,) per name, what the policy's ``diagnostics()`` returned after each
+            ``act`` (e.g. an adaptive planner's friction estimate; NaN where a step lacked
+            the name); empty when the policy has no ``diagnostics``.
     """
 
     spec: EpisodeSpec
@@ -76,6 +79,7 @@ class EpisodeResult:
     termination: str
     metrics: dict
     obstacle_names: tuple[str, ...] = ()
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | None = None,
@@ -99,6 +103,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
     policy.reset(seed=seed)
     shows_plan = isinstance(policy, SupportsPlan)
     draws_plan = hasattr(base, "show_plan")
+    diagnose = callable(getattr(policy, "diagnostics", None))
+    diagnostics: list[dict] = []
     states, obstacles, clearances = [info["state"]], [info["obstacles"]], [info["clearances"]]
     inputs, plan_times, stage_costs, plans = [], [], [], []
     while True:
@@ -107,6 +113,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         plan_times.append(time.perf_counter() - start)
         plan = policy.last_plan if shows_plan else None
         plans.append(plan.states if (plan is not None and record_plans) else None)
+        if diagnose:
+            diagnostics.append(dict(policy.diagnostics()))
         obs, _, terminated, truncated, info = env.step(action)
         states.append(info["state"])
         obstacles.append(info["obstacles"])
@@ -134,7 +142,9 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         spec=spec, t=np.arange(len(states)) * base.dt, states=states, inputs=inputs,
         obstacles=np.asarray(obstacles), clearances=clearances,
         plan_times=np.asarray(plan_times), stage_costs=np.asarray(stage_costs), plans=plans,
-        termination=info["termination"], metrics=metrics, obstacle_names=obstacle_names(env))
+        termination=info["termination"], metrics=metrics, obstacle_names=obstacle_names(env),
+        diagnostics={name: np.array([row.get(name, np.nan) for row in diagnostics])
+                     for name in dict.fromkeys(k for row in diagnostics for k in row)})
 
 
 def default_spec(env: gym.Env, policy: str, seed: int) -> EpisodeSpec:
@@ -222,11 +232,36 @@ class EvalConfig:
         return out
 
 
-def evaluate(config: EvalConfig, progress: bool = True) -> list[EpisodeResult]:
-    """Run every episode of ``config``; a tqdm bar counts episodes."""
+def episode_label(spec: EpisodeSpec) -> str:
+    """The configuration of one episode in a line (progress bar, failure reports)."""
+    extra = "" if spec.track == "urban_lap" else f" track={spec.track}"
+    if spec.time_limit is not None:
+        extra += f" time_limit={spec.time_limit:g}"
+    return (f"{spec.policy} {spec.scenario} v_ref={spec.v_ref:g} mu={spec.mu:g} "
+            f"seed={spec.seed}{extra}")
+
+
+def evaluate(config: EvalConfig, progress: bool = True, *, backend: str = "pool",
+             ray_address: str | None = None, threads: int | None = None,
+             on_result: Callable[[int, EpisodeResult], None] | None = None) -> JobResults:
+    """Run every episode of ``config``; a tqdm bar counts episodes.
+
+    Args:
+        config: the sweep.
+        progress: show the bar.
+        backend: ``"pool"`` (``config.workers`` processes) or ``"ray"`` (Ray tasks, at most
+            ``config.workers`` at once), see :func:`planners.evaluation.pool.run_jobs`.
+        ray_address: the Ray cluster (default ``RAY_ADDRESS``, else a local Ray).
+        threads: numba threads per episode (default 1).
+        on_result: called as ``on_result(episode index, result)`` as each episode finishes.
+
+    Returns:
+        The finished episodes in sweep order, with ``interrupted`` and ``failures``.
+    """
     specs = config.episodes()
     return run_jobs(run_spec, [(s, config.record_plans) for s in specs], config.workers,
-                    [f"{s.policy} {s.scenario} v={s.v_ref:g}" for s in specs], progress)
+                    [episode_label(s) for s in specs], progress, on_result, backend=backend,
+                    ray_address=ray_address, threads=threads)
 
 
 def summary_rows(results: Sequence[EpisodeResult]) -> list[dict]:
