@@ -27,7 +27,8 @@ from pathlib import Path
 
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.tracks.track import Track
-from planners.cli.evaluate import check_seeds, check_sweep, missing_modules
+from planners.cli.common import missing_modules
+from planners.cli.evaluate import check_seeds, check_sweep
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS

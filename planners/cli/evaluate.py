@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
-import importlib.util
 import json
 import math
 import os
@@ -33,6 +32,7 @@ from ga_drive_env.config import EnvConfig
 from ga_drive_env.highway.bridge import ELLIPSE_FITS, MAPPINGS, BridgeConfig
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.tracks.track import load_track
+from planners.cli.common import RL_EXTRA_HINT, missing_modules
 from planners.evaluation.episode import EvalConfig, evaluate, record_frames
 from planners.evaluation.highway import (
     HighwayEvalConfig,
@@ -64,25 +64,10 @@ URBAN_ONLY = ("scenario", "mu", "video")
 """Options that only apply to ``--env urban``."""
 DEFAULT_SCENARIO = "lap"
 DEFAULT_V_REF = 8.0
-RL_EXTRA_HINT = "pip install torch==2.13.0 && pip install -e '.[rl]'"
-"""How to install SB3 and torch (the ``rl`` extra; torch first, the CPU build)."""
 MAX_SEED = 2**32 - 1
 """Largest seed numpy's generators take."""
 INTERRUPTED = 130
 """Exit code of a run stopped by Ctrl-C (128 + SIGINT)."""
-
-
-def missing_modules(names: Sequence[str]) -> list[str]:
-    """The modules of ``names`` that cannot be imported here (found without importing)."""
-    missing = []
-    for name in names:
-        try:
-            found = importlib.util.find_spec(name) is not None
-        except (ImportError, ValueError):  # a parent package missing, or blocked
-            found = False
-        if not found:
-            missing.append(name)
-    return missing
 
 
 def build_parser() -> argparse.ArgumentParser:

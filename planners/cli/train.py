@@ -10,31 +10,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import os
 import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from planners.cli.common import RL_EXTRA_HINT, missing_modules
 from planners.evaluation.pool import BACKENDS, worker_count
 from planners.rl.train import TrainConfig
-
-RL_EXTRA_HINT = "pip install torch==2.13.0 && pip install -e '.[rl]'"
-"""How to install SB3 and torch (the ``rl`` extra; torch first, the CPU build)."""
-
-
-def missing_modules(names: Sequence[str]) -> list[str]:
-    """The modules of ``names`` that cannot be imported here (found without importing)."""
-    missing = []
-    for name in names:
-        try:
-            found = importlib.util.find_spec(name) is not None
-        except (ImportError, ValueError):  # a parent package missing, or blocked
-            found = False
-        if not found:
-            missing.append(name)
-    return missing
 
 
 def build_parser() -> argparse.ArgumentParser:
