@@ -45,8 +45,9 @@ class EnvConfig:
     v_ref: float | None = None
     """Reference speed [m/s], in [0, V_REF_MAX]; the ego also starts at this speed."""
     mu: float | FrictionProfile | None = None
-    """Plant tyre-road friction [-], in (0, 2], or a :class:`FrictionProfile` along the road;
-    planners keep their own nominal 0.7."""
+    """Plant tyre-road friction [-], in (0, 2], away from the scenario's friction patches (the
+    whole road on a scenario without any), or a :class:`FrictionProfile` that replaces the
+    scenario's; planners keep their own nominal 0.7."""
     track: Any = "urban_lap"
     """``"urban_lap"``, a path to a CSV of centreline points (x,y [m]), or a Track."""
     laps: float = 1.0

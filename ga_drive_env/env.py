@@ -167,13 +167,16 @@ class UrbanLapEnv(gym.Env):
         self._renderer = None
 
     def _friction_profile(self) -> FrictionProfile:
-        """The plant's friction: the ``mu`` option (a number or a profile), else the scenario's."""
+        """The plant's friction: a ``mu`` profile, else the scenario's patches on ``mu``.
+
+        A number is the friction away from the scenario's patches (everywhere on a scenario
+        without patches); a :class:`FrictionProfile` replaces the scenario's altogether.
+        """
         mu = self.config.mu
         if isinstance(mu, FrictionProfile):
             return mu
-        if mu is not None:
-            return FrictionProfile(base=float(mu))
-        return self.scenario.friction or FrictionProfile(base=self.scenario.default_mu)
+        profile = self.scenario.friction or FrictionProfile(base=self.scenario.default_mu)
+        return profile if mu is None else dataclasses.replace(profile, base=float(mu))
 
     def _time_limit(self) -> float:
         """The configured time limit, else twice the lap time at v_ref plus 30 s [s]."""

@@ -52,13 +52,18 @@ def test_a_patch_beyond_the_lap_is_refused_by_the_env():
         gym.make("GaDrive/UrbanLap-v0", mu=beyond)
 
 
-def test_wet_patch_scenario_has_its_profile_and_numbers_replace_it():
+def test_wet_patch_scenario_has_its_profile_and_a_number_sets_the_dry_friction():
     spec = get_scenario("wet_patch")
     assert spec.friction is not None and spec.friction.base == 0.7
     assert [p.mu for p in spec.friction.patches] == [0.3, 0.3]
     env = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch").unwrapped
-    assert env._mu_s.size == 8
-    uniform = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch", mu=0.5).unwrapped
+    assert env._mu_s.size == 8 and env.mu == 0.7
+    same = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch", mu=0.7).unwrapped
+    np.testing.assert_array_equal(same._mu_values, env._mu_values)  # as the evaluation passes it
+    drier = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch", mu=0.9).unwrapped
+    assert drier.mu == 0.9 and drier.friction.patches == spec.friction.patches
+    uniform = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch",
+                       mu=FrictionProfile(base=0.5)).unwrapped
     assert uniform._mu_s.size == 0 and uniform.mu == 0.5
 
 
