@@ -100,3 +100,24 @@ class FrictionProfile:
         if s_b.size == 0:
             return np.full(s.shape, self.base)
         return np.interp(s, s_b, mu_b, left=self.base, right=self.base)
+
+
+def parse_patches(text: str) -> tuple[FrictionPatch, ...]:
+    """Patches from ``"S0-S1=MU,S0-S1=MU"`` (abscissae [m], friction [-]), e.g. a CLI option.
+
+    Raises:
+        ValueError: naming the malformed item and the expected form.
+    """
+    patches = []
+    for item in text.split(","):
+        span, eq, mu = item.strip().partition("=")
+        start, dash, end = span.partition("-")
+        try:
+            if not (eq and dash):
+                raise ValueError
+            patches.append(FrictionPatch(float(start), float(end), float(mu)))
+        except (TypeError, ValueError) as err:
+            detail = f" ({err})" if str(err) else ""
+            raise ValueError(f"friction patch {item.strip()!r} must read S_START-S_END=MU, e.g. "
+                             f"200-235=0.3{detail}") from None
+    return tuple(patches)

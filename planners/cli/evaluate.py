@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ga_drive_env.config import EnvConfig
+from ga_drive_env.friction import FrictionProfile, parse_patches
 from ga_drive_env.highway.bridge import ELLIPSE_FITS, MAPPINGS, BridgeConfig
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.tracks.track import load_track
@@ -91,7 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--v-ref", nargs="+", type=float,
                    help="reference speeds [m/s] (default: each scenario's paper values)")
     p.add_argument("--mu", nargs="+", type=float,
-                   help="plant frictions (default: each scenario's paper values)")
+                   help="plant frictions (default: each scenario's paper values); with "
+                        "--mu-profile, the friction away from the patches")
+    p.add_argument("--mu-profile", metavar="S0-S1=MU,...",
+                   help="patches of other friction along the road, e.g. 200-235=0.3,345-380=0.3 "
+                        "(replaces the scenario's patches; ramps of 2 m at each end)")
     p.add_argument("--track", default="urban_lap", help="urban_lap or a CSV of x,y [m]")
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--time-limit", type=float,
@@ -139,7 +144,9 @@ def config_from_args(args: argparse.Namespace) -> EvalConfig:
     config = EvalConfig(policies=tuple(args.policy), scenarios=scenarios, v_refs=v_refs,
                         mus=tuple(args.mu) if args.mu else None, seeds=tuple(args.seeds),
                         track=args.track, time_limit=args.time_limit,
-                        workers=args.workers or 1, extra=extra)
+                        workers=args.workers or 1, extra=extra,
+                        friction_patches=(parse_patches(args.mu_profile)
+                                          if args.mu_profile else None))
     check_sweep(config)
     return config
 
@@ -165,6 +172,7 @@ def check_sweep(config: EvalConfig) -> None:
         raise ValueError(f"--time-limit must be > 0 s, got {config.time_limit:g}")
     check_seeds(config.seeds)
     envs = {(s.scenario, s.v_ref, s.mu) for s in config.episodes()}
+    length = load_track(config.track).length
     for scenario, v_ref, mu in sorted(envs):
         try:
             EnvConfig(scenario=scenario, v_ref=v_ref, mu=mu, track=config.track,
@@ -173,6 +181,11 @@ def check_sweep(config: EvalConfig) -> None:
             option = {"mu": "--mu", "v_ref": "--v-ref", "time_limit": "--time-limit"}
             name = next((o for k, o in option.items() if f".{k} " in str(err)), "option")
             raise ValueError(f"{name}: {err}") from None
+        if config.friction_patches is not None:
+            try:
+                FrictionProfile(base=mu, patches=config.friction_patches).check_on(length)
+            except ValueError as err:
+                raise ValueError(f"--mu-profile: {err}") from None
     check_policy_files(config.policies)
 
 

@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from ga_drive_env import ENV_ID
+from ga_drive_env.friction import FrictionPatch, FrictionProfile
 from ga_drive_env.highway.bridge import ENV_PREFIX
 from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.scenarios import get_scenario
@@ -38,10 +39,14 @@ class EpisodeSpec:
     seed: int
     track: str = "urban_lap"
     time_limit: float | None = None
+    friction_patches: tuple[FrictionPatch, ...] | None = None
+    """Patches of other friction on a road of friction ``mu`` (None: the scenario's)."""
 
     def env_kwargs(self) -> dict:
         """Keywords for ``gym.make``."""
-        return {"scenario": self.scenario, "v_ref": self.v_ref, "mu": self.mu,
+        mu = self.mu if self.friction_patches is None else FrictionProfile(
+            base=self.mu, patches=self.friction_patches)
+        return {"scenario": self.scenario, "v_ref": self.v_ref, "mu": mu,
                 "track": self.track, "time_limit": self.time_limit}
 
 
@@ -197,6 +202,8 @@ class EvalConfig:
     """Track name or CSV path."""
     time_limit: float | None = None
     """Episode time limit [s]; None: the env's default (twice the lap time + 30 s)."""
+    friction_patches: tuple[FrictionPatch, ...] | None = None
+    """Patches of other friction on each episode's road (None: the scenario's)."""
     workers: int = 1
     """Processes for the sweep (1: in this process)."""
     record_plans: bool = True
@@ -227,7 +234,8 @@ class EvalConfig:
                 for v_ref in self.v_refs or spec.v_refs:
                     for mu in self.mus or spec.mus:
                         out.extend(EpisodeSpec(policy, scenario, float(v_ref), float(mu), seed,
-                                               self.track, self.time_limit)
+                                               self.track, self.time_limit,
+                                               self.friction_patches)
                                    for seed in self.seeds)
         return out
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
 from ga_drive_env.render import ellipse_outline
-from ga_drive_env.scenarios import get_scenario
+from ga_drive_env.scenarios import SCENARIO_NAMES, get_scenario
 from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from ga_drive_env.tracks.track import Track
 from planners.evaluation.episode import EpisodeResult
@@ -177,13 +177,41 @@ def _draw_plans(ax, track: Track, plans: Sequence, every: int, colour=PLAN_COLOU
     return drawn
 
 
+FRICTION_COLOUR = "#17becf"
+"""Colour of the friction patches on the top view."""
+
+
+def friction_patches(spec) -> tuple:
+    """The friction patches an episode's plant drove on: its own, else its scenario's."""
+    if spec.friction_patches is not None:
+        return tuple(spec.friction_patches)
+    if spec.scenario in SCENARIO_NAMES:
+        profile = get_scenario(spec.scenario).friction
+        return profile.patches if profile is not None else ()
+    return ()
+
+
+def _draw_friction(ax, track: Track, patches: Sequence) -> list:
+    """Each friction patch as a band across the road; its legend entries."""
+    handles = []
+    for patch in patches:
+        s = np.linspace(patch.s_start, patch.s_end, 60)
+        half = 0.5 * track.road_width
+        band = np.vstack([track.to_global(s, np.full_like(s, half)),
+                          track.to_global(s[::-1], np.full_like(s, -half))])
+        ax.fill(band[:, 0], band[:, 1], color=FRICTION_COLOUR, alpha=0.35, lw=0)
+        handles.append(_patch(FRICTION_COLOUR, f"mu {patch.mu:g} on s {patch.s_start:g}-"
+                              f"{patch.s_end:g} m", alpha=0.35))
+    return handles
+
+
 def top_view(result: EpisodeResult, track: Track, plan_every: int = 20,
              snapshots: int = 6):
     """Track, closed-loop trajectory, planned horizons and obstacle snapshots (fig:res_7)."""
     fig = _figure(figsize=(9, 6), dpi=110)
     ax = fig.add_subplot()
     _draw_road(ax, track)
-    handles = _road_handles(track)
+    handles = _road_handles(track) + _draw_friction(ax, track, friction_patches(result.spec))
     dt = float(result.t[1] - result.t[0]) if len(result.t) > 1 else 0.0
     if _draw_plans(ax, track, result.plans, plan_every):
         handles.append(_line(PLAN_COLOUR, f"planned horizon, every {plan_every}th step "

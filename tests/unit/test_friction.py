@@ -86,3 +86,44 @@ def test_the_plant_slides_more_on_the_patch_and_not_before_it():
     # entering a wet patch 1-3 m after the start: between the dry and the all-wet road
     here, wet, dry_state = _drive(patch_here, 20), _drive(wet_everywhere, 20), _drive(dry, 20)
     assert abs(wet[5]) < abs(here[5]) < abs(dry_state[5])  # yaw rate: the tyres saturate
+
+
+def test_parse_patches_and_its_errors():
+    from ga_drive_env.friction import parse_patches
+
+    assert parse_patches("200-235=0.3, 345-380=0.25") == (
+        FrictionPatch(200.0, 235.0, 0.3), FrictionPatch(345.0, 380.0, 0.25))
+    for bad in ("200-235", "200=0.3", "a-b=0.3", "240-235=0.3"):
+        with pytest.raises(ValueError, match="S_START-S_END=MU"):
+            parse_patches(bad)
+
+
+def test_mu_profile_on_the_command_line_reaches_the_plant(tmp_path, capsys):
+    from planners.cli import evaluate
+
+    common = ["--policy", "pure-pursuit", "--scenario", "lap", "--v-ref", "8",
+              "--time-limit", "20", "--out", str(tmp_path), "--quiet"]
+    assert evaluate.main([*common, "--run-name", "dry"]) == 0
+    assert evaluate.main([*common, "--run-name", "wet", "--mu-profile", "120-160=0.2"]) == 0
+    import json
+
+    dry = json.loads((tmp_path / "dry" / "metrics.json").read_text())[0]
+    wet = json.loads((tmp_path / "wet" / "metrics.json").read_text())[0]
+    assert wet["mu"] == dry["mu"] == 0.7  # the column is the friction away from the patches
+    assert dry["termination"] == "time_limit" and wet["termination"] == "off_road"  # turn 1
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main([*common, "--run-name", "bad", "--mu-profile", "440-470=0.3"])
+    assert exc.value.code == 2 and "--mu-profile" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()
+
+
+def test_top_view_draws_the_episode_s_friction_patches():
+    from planners.evaluation.episode import EpisodeSpec
+    from planners.evaluation.plots import friction_patches
+
+    scenario = EpisodeSpec("pure-pursuit", "wet_patch", 8.0, 0.7, 0)
+    assert friction_patches(scenario) == get_scenario("wet_patch").friction.patches
+    own = EpisodeSpec("pure-pursuit", "wet_patch", 8.0, 0.7, 0,
+                      friction_patches=(FrictionPatch(10.0, 20.0, 0.2),))
+    assert friction_patches(own) == (FrictionPatch(10.0, 20.0, 0.2),)
+    assert friction_patches(EpisodeSpec("pure-pursuit", "lap", 8.0, 0.7, 0)) == ()
