@@ -1,0 +1,77 @@
+"""How far from optimal are GA-MPC and MPPI? Plan costs against IPOPT's (docs/optimality.md).
+
+Examples:
+    python -m scripts.optimality_gap          # 6 runs x 8 states into results/optimality_gap
+    python -m scripts.optimality_gap --states-per-source 2 --out /tmp/gap --overwrite
+    python -m scripts.optimality_gap --sources slow --out results/optimality_gap_slow
+
+Needs the ``nmpc`` extra (CasADi): ``pip install -e ".[nmpc]"``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from planners.evaluation.optimality import (
+    SOURCE_SETS,
+    GapStudyConfig,
+    exceptions,
+    markdown,
+    run_study,
+    summary_table,
+    write_study,
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line."""
+    p = argparse.ArgumentParser(prog="optimality_gap", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", type=Path, default=Path("results/optimality_gap"),
+                   help="output folder (default: results/optimality_gap); must not exist")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    p.add_argument("--sources", choices=sorted(SOURCE_SETS), default="default",
+                   help="closed-loop runs the states come from (default: lap, parked, "
+                        "traffic, friction 0.4 under GA-MPC; slow: the 4 m/s behaviours)")
+    p.add_argument("--states-per-source", type=int, default=8, help="states per run")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ipopt-max-iter", type=int, default=500)
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.out.exists() and not args.overwrite:
+        parser.error(f"--out {args.out} exists; pass --overwrite to replace it")
+    try:
+        config = GapStudyConfig(sources=SOURCE_SETS[args.sources],
+                                states_per_source=args.states_per_source, seed=args.seed,
+                                ipopt_max_iter=args.ipopt_max_iter,
+                                extra={"sources": args.sources})
+    except ValueError as err:
+        parser.error(str(err))
+    try:
+        import casadi  # noqa: F401
+    except ImportError:
+        print("optimality_gap: error: needs CasADi, pip install -e '.[nmpc]'", file=sys.stderr)
+        return 2
+    states, rows, info = run_study(config, progress=not args.quiet)
+    if args.out.exists():
+        shutil.rmtree(args.out)
+    files = write_study(args.out, config, states, rows, info)
+    print(markdown(summary_table(rows, config.budgets)))
+    bad = exceptions(rows)
+    print(f"\nIPOPT worse than the paper-budget GA-MPC on {len(bad)} of {len(states)} states")
+    print(f"wrote {len(files)} files to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
