@@ -3,13 +3,17 @@
     python -m scripts.make_results --workers 2
     python -m scripts.make_results --backend ray --ray-address HEAD:6379   # on a Ray cluster
     python -m scripts.make_results --rebuild    # the documents again, from docs/results/
+    python -m scripts.make_results --add --policy nmpc --scenario lap parked traffic
 
 Runs the paper's four experiments (lap, friction, parked, traffic at the paper's speeds and
 frictions) for ga-mpc, mppi and pure-pursuit, and for the shipped PPO policy when the rl
 extra is installed; hand-written discussion comes from docs/discussion.md, the highway-env
 section from docs/highway/results.md. ``--rebuild`` runs nothing: it writes results.md and
 the README block again from the last run's metrics.json and run.json (after editing the
-discussion), with that run's command and machine.
+discussion), with that run's command and machine. ``--add`` runs only the given policies
+(on ``--scenario`` and ``--v-ref``, default all at the paper's speeds), puts their rows in
+place of the same episodes' rows of the last run (or after them) and writes the documents,
+which then name both commands: for a policy too slow to run on everything (``nmpc``).
 
 Options are checked before the first episode (exit 2). A run stopped by Ctrl-C (exit 130)
 or with failed episodes (listed by configuration, exit 1) writes no documents.
@@ -32,7 +36,13 @@ from planners.cli.evaluate import check_seeds, check_sweep
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
-from planners.evaluation.report import read_metrics, write_metrics, write_summary
+from planners.evaluation.report import (
+    merge_rows,
+    metric_rows,
+    read_metrics,
+    write_metric_rows,
+    write_summary,
+)
 from planners.evaluation.results_doc import (
     machine_line,
     readme_block,
@@ -74,12 +84,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--readme", type=Path, default=Path("README.md"))
     p.add_argument("--rebuild", action="store_true",
                    help="only rewrite results.md and the README block from docs/results/")
+    p.add_argument("--add", action="store_true",
+                   help="run only --policy and merge its rows into the last run's "
+                        "docs/results/ (rows of the same episodes replaced)")
+    p.add_argument("--scenario", nargs="+", choices=SCENARIO_NAMES,
+                   help="with --add: the scenarios (default: all)")
+    p.add_argument("--v-ref", nargs="+", type=float,
+                   help="with --add: reference speeds [m/s] (default: the paper's)")
     args = p.parse_args(argv)
+    if args.add and (args.rebuild or not args.policy):
+        p.error("--add needs --policy, and no --rebuild")
+    if not args.add and (args.scenario or args.v_ref):
+        p.error("--scenario and --v-ref only apply to --add")
     data_dir = args.docs / "results"
     run_path = data_dir / "run.json"
+    if (args.rebuild or args.add) and not run_path.exists():
+        p.error(f"--{'rebuild' if args.rebuild else 'add'} needs a previous run's {run_path}")
     if args.rebuild:
-        if not run_path.exists():
-            p.error(f"--rebuild needs a previous run's {run_path}")
         run = json.loads(run_path.read_text())
         metrics = read_metrics(data_dir / "metrics.json")
     else:
@@ -87,9 +108,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             config = sweep_config(args)
         except ValueError as err:
             p.error(str(err))
-        run = {"command": "python -m scripts.make_results " + shlex.join(
-                   sys.argv[1:] if argv is None else list(argv)),
-               "machine": machine_line()}
+        command = {"command": "python -m scripts.make_results " + shlex.join(
+                       sys.argv[1:] if argv is None else list(argv)),
+                   "machine": machine_line()}
         try:
             metrics = run_and_plot(args, config)
         except KeyboardInterrupt:  # outside the sweep (Ray start-up, figures)
@@ -97,6 +118,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 130
         if isinstance(metrics, int):
             return metrics
+        if args.add:
+            run = json.loads(run_path.read_text())
+            run["additions"] = [*run.get("additions", []),
+                                {**command, "policies": list(config.policies)}]
+        else:
+            run = command
         run_path.write_text(json.dumps(run, indent=2))
     policies = list(dict.fromkeys(m["policy"] for m in metrics))
     base = "figures/ga-mpc"
@@ -118,13 +145,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = ([re.sub(r"^#", "##", highway.read_text().replace("](", "](highway/"), flags=re.M)]
              if highway.exists() else [])
     write_results_doc(args.docs / "results.md",
-                      results_markdown(metrics, run["command"], run["machine"], figures,
-                                       discussion, extra))
+                      results_markdown(metrics, produced_by(run), figures, discussion, extra))
     block = readme_block(metrics, "docs/" + f"{base}/top_traffic_ga-mpc_v8_mu0.7_seed0.png",
-                         run["command"])
+                         produced_by(run, machine=False))
     args.readme.write_text(replace_readme_block(args.readme.read_text(), block))
     print(f"wrote {args.docs / 'results.md'} and the README's results block")
     return 0
+
+
+def produced_by(run: dict, machine: bool = True) -> str:
+    """Markdown naming the run's command (and machine), then each ``--add``'s."""
+    def one(entry):
+        return f"`{entry['command']}`" + (f" on {entry['machine']}" if machine else "")
+
+    text = one(run)
+    for added in run.get("additions", []):
+        text += f", then {one(added)} (the rows of {', '.join(added['policies'])})"
+    return text
 
 
 def sweep_config(args: argparse.Namespace) -> EvalConfig:
@@ -141,7 +178,8 @@ def sweep_config(args: argparse.Namespace) -> EvalConfig:
         raise ValueError(INSTALL_HINT)
     check_seeds(args.seeds)
     policies = tuple(args.policy) if args.policy else available_policies()
-    config = EvalConfig(policies=policies, scenarios=SCENARIO_NAMES, v_refs=None,
+    config = EvalConfig(policies=policies, scenarios=tuple(args.scenario or SCENARIO_NAMES),
+                        v_refs=tuple(args.v_ref) if args.v_ref else None,
                         seeds=tuple(args.seeds), workers=args.workers)
     check_sweep(config)
     return config
@@ -171,16 +209,19 @@ def run_and_plot(args: argparse.Namespace, config: EvalConfig | None = None
         for failure in results.failures:
             print(f"  {failure}\n{failure.traceback}", file=sys.stderr)
         return 1
-    policies = config.policies
     data_dir = args.docs / "results"
-    write_metrics(results, data_dir)
-    write_summary(results, data_dir, "ga-drive results")
+    rows = metric_rows(results)
+    if args.add:
+        rows = merge_rows(json.loads((data_dir / "metrics.json").read_text()), rows)
+    write_metric_rows(rows, data_dir)
+    metrics = read_metrics(data_dir / "metrics.json")
+    write_summary(metrics, data_dir, "ga-drive results")
     track = Track.urban_lap()
-    for policy in policies:
+    for policy in config.policies:
         own = [r for r in results if r.spec.policy == policy]
         folder = args.docs / "figures" / policy.replace(":", "-")
         write_figures(own, track, folder, top_views=policy == "ga-mpc")
-    return [r.metrics for r in results]
+    return metrics
 
 
 if __name__ == "__main__":

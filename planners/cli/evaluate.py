@@ -441,7 +441,8 @@ def main_urban(args: argparse.Namespace, config: EvalConfig) -> int:
         say(f"ga-drive-evaluate: error: {err}")
         return 2
     files = write_metrics(results, run_dir)
-    files.append(write_summary(results, run_dir, f"ga-drive evaluation {name}"))
+    files.append(write_summary([r.metrics for r in results], run_dir,
+                               f"ga-drive evaluation {name}"))
     code = report_outcome(results, n_jobs, run_dir)
     if results and code != INTERRUPTED:
         if not args.no_figures:

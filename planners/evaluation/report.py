@@ -51,13 +51,8 @@ def markdown_table(rows: Sequence[dict], columns=SUMMARY_COLUMNS) -> str:
     return "\n".join(lines)
 
 
-def write_metrics(results: Sequence[EpisodeResult], out_dir: Path,
-                  table: Sequence[Metric] = METRICS) -> list[Path]:
-    """metrics.json (list of per-episode dicts, with per-obstacle clearances) and metrics.csv.
-
-    The CSV has one column per metric of ``table``, in its order.
-    """
-    out_dir.mkdir(parents=True, exist_ok=True)
+def metric_rows(results: Sequence[EpisodeResult]) -> list[dict]:
+    """The episodes' metric rows as metrics.json holds them, with per-obstacle clearances."""
     rows = []
     for r in results:
         row = {k: _json_value(v) for k, v in r.metrics.items()}
@@ -65,15 +60,45 @@ def write_metrics(results: Sequence[EpisodeResult], out_dir: Path,
             name or f"obstacle_{i}": _json_value(float(r.clearances[:, i].min()))
             for i, name in enumerate(r.obstacle_names)}
         rows.append(row)
+    return rows
+
+
+def write_metric_rows(rows: Sequence[dict], out_dir: Path,
+                      table: Sequence[Metric] = METRICS) -> list[Path]:
+    """metrics.json (``rows`` as :func:`metric_rows` makes them) and metrics.csv.
+
+    The CSV has one column per metric of ``table``, in its order.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
     json_path = out_dir / "metrics.json"
-    json_path.write_text(json.dumps(rows, indent=2))
+    json_path.write_text(json.dumps(list(rows), indent=2))
     csv_path = out_dir / "metrics.csv"
     with csv_path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=[m.name for m in table], extrasaction="ignore")
         writer.writeheader()
-        for r in results:
-            writer.writerow(r.metrics)
+        for row in rows:
+            writer.writerow({k: "nan" if v is None else v for k, v in row.items()})
     return [json_path, csv_path]
+
+
+def write_metrics(results: Sequence[EpisodeResult], out_dir: Path,
+                  table: Sequence[Metric] = METRICS) -> list[Path]:
+    """metrics.json and metrics.csv of ``results`` (:func:`write_metric_rows`)."""
+    return write_metric_rows(metric_rows(results), out_dir, table)
+
+
+def merge_rows(old: Sequence[dict], new: Sequence[dict]) -> list[dict]:
+    """``old`` with the rows of ``new`` in place of those of the same episode, others appended.
+
+    An episode is its (policy, scenario, v_ref, mu, seed); rows of another track are other
+    episodes too.
+    """
+    def key(row):
+        return tuple(row[k] for k in ("policy", "scenario", "track", "v_ref", "mu", "seed"))
+
+    fresh = {key(r): r for r in new}
+    merged = [fresh.pop(key(r), r) for r in old]
+    return merged + [r for r in new if key(r) in fresh]
 
 
 class MetricsAppender:
@@ -107,10 +132,10 @@ def read_metrics(path: Path) -> list[dict]:
     return [{k: value(v) for k, v in row.items()} for row in json.loads(path.read_text())]
 
 
-def write_summary(results: Sequence[EpisodeResult], out_dir: Path, title: str) -> Path:
-    """summary.md: the summary table of every episode."""
+def write_summary(rows: Sequence[dict], out_dir: Path, title: str) -> Path:
+    """summary.md: the summary table of every episode's metric row."""
     path = out_dir / "summary.md"
-    path.write_text(f"# {title}\n\n{markdown_table([r.metrics for r in results])}\n")
+    path.write_text(f"# {title}\n\n{markdown_table(rows)}\n")
     return path
 
 

@@ -22,22 +22,21 @@ def machine_line() -> str:
             f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
 
 
-def results_markdown(metrics: Sequence[dict], command: str, machine: str,
-                     figures: dict[str, str], discussion: str,
-                     extra_sections: Sequence[str] = ()) -> str:
+def results_markdown(metrics: Sequence[dict], produced_by: str, figures: dict[str, str],
+                     discussion: str, extra_sections: Sequence[str] = ()) -> str:
     """docs/results.md: the command, the comparison with the paper, every episode, figures.
 
     Args:
         metrics: the metric rows of every episode of the run.
-        command: the exact command that produced the run.
-        machine: where and when it ran (:func:`machine_line`).
+        produced_by: Markdown naming the exact commands that produced the run and where and
+            when they ran (:func:`machine_line`).
         figures: caption -> path relative to the document.
         discussion: hand-written Markdown on what the numbers mean (included verbatim).
         extra_sections: further Markdown sections (e.g. the highway-env results).
     """
     parts = [
         "# Results",
-        f"Produced by `{command}` on {machine}. Every number and figure below comes "
+        f"Produced by {produced_by}. Every number and figure below comes "
         "from that run; re-run it to reproduce them (episodes are seeded).",
         "## The paper's experiments, policy by policy",
         "Each cell: how the episode ended, the largest |y| [m], time spent beyond the "
@@ -56,12 +55,12 @@ def results_markdown(metrics: Sequence[dict], command: str, machine: str,
     return "\n\n".join(parts) + "\n"
 
 
-def readme_block(metrics: Sequence[dict], figure: str, command: str) -> str:
+def readme_block(metrics: Sequence[dict], figure: str, produced_by: str) -> str:
     """The README's results block: one traffic figure and the comparison table of ``metrics``."""
     return "\n\n".join([
         README_START,
         f"![GA-MPC in the traffic scenario]({figure})",
-        f"Results of `{command}` (details, figures and discussion in "
+        f"Results of {produced_by} (details, figures and discussion in "
         "[docs/results.md](docs/results.md)):",
         comparison_table(metrics),
         README_END,

@@ -108,3 +108,35 @@ def test_make_results_rebuild_writes_the_documents_from_a_previous_run(tmp_path,
     new_readme = readme.read_text()
     assert new_readme.startswith("intro\n") and new_readme.endswith("rest\n")
     assert "old" not in new_readme and "--seeds 7" in new_readme
+
+
+def test_make_results_add_replaces_one_policys_rows_and_names_both_commands(tmp_path, capsys):
+    from scripts import make_results
+
+    assert evaluate_policy.main(["--policy", "pure-pursuit", "ga-mpc", "--scenario", "lap",
+                                 "--v-ref", "8", "--time-limit", "1", "--out", str(tmp_path),
+                                 "--run-name", "r", "--no-figures", "--quiet"]) == 0
+    docs = tmp_path / "docs"
+    (docs / "results").mkdir(parents=True)
+    (docs / "results" / "metrics.json").write_text((tmp_path / "r" / "metrics.json").read_text())
+    run = {"command": "python -m scripts.make_results --seeds 0", "machine": "machine A"}
+    (docs / "results" / "run.json").write_text(json.dumps(run))
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- results:start -->\nold\n<!-- results:end -->\n")
+    base = ["--docs", str(docs), "--readme", str(readme)]
+    for bad in (["--add"], ["--scenario", "lap"], ["--add", "--rebuild", "--policy", "ga-mpc"]):
+        with pytest.raises(SystemExit) as exc:
+            make_results.main([*bad, *base])
+        assert exc.value.code == 2
+    capsys.readouterr()
+    assert make_results.main(["--add", "--policy", "pure-pursuit", "--scenario", "lap",
+                              "--v-ref", "8", "--workers", "1", *base]) == 0
+    rows = json.loads((docs / "results" / "metrics.json").read_text())
+    assert [(r["policy"], r["termination"]) for r in rows] == [
+        ("pure-pursuit", "lap_complete"), ("ga-mpc", "time_limit")]
+    text = (docs / "results.md").read_text()
+    assert ("Produced by `python -m scripts.make_results --seeds 0` on machine A, then "
+            "`python -m scripts.make_results --add --policy pure-pursuit") in text
+    assert "(the rows of pure-pursuit)" in text
+    assert json.loads((docs / "results" / "run.json").read_text())["additions"][0][
+        "policies"] == ["pure-pursuit"]

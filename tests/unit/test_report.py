@@ -11,6 +11,7 @@ from planners.evaluation.report import (
     SUMMARY_COLUMNS,
     markdown_table,
     md_row,
+    merge_rows,
     paper_outcome,
     summary_columns,
     write_metrics,
@@ -81,3 +82,16 @@ def test_summary_columns_are_the_documented_ones_in_table_order():
     assert [h for _, h, _ in SUMMARY_COLUMNS] == [
         "policy", "scenario", "v_ref", "mu", "seed", "done", "end", "lap [s]", "v mean",
         "max|y| [m]", "t>1.75 [s]", "clear [m]", "a_y rms", "cost", "plan [ms]"]
+
+
+def test_merge_rows_replaces_the_same_episode_and_appends_new_ones():
+    def row(policy, seed, cost, track="urban_lap"):
+        return {"policy": policy, "scenario": "lap", "track": track, "v_ref": 8.0, "mu": 0.7,
+                "seed": seed, "closed_loop_cost": cost}
+
+    old = [row("ga-mpc", 0, 1.0), row("nmpc", 0, 2.0), row("ga-mpc", 1, 3.0)]
+    new = [row("nmpc", 1, 5.0), row("nmpc", 0, 4.0), row("nmpc", 0, 6.0, track="x.csv")]
+    merged = merge_rows(old, new)
+    assert [(r["policy"], r["seed"], r["closed_loop_cost"]) for r in merged] == [
+        ("ga-mpc", 0, 1.0), ("nmpc", 0, 4.0), ("ga-mpc", 1, 3.0), ("nmpc", 1, 5.0),
+        ("nmpc", 0, 6.0)]

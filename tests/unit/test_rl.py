@@ -85,7 +85,7 @@ def test_sb3_adapter_restarts_ended_cars_with_the_terminal_observation_in_info()
     vec.seed(4)
     first = vec.reset()
     assert first.shape == (2, vec.observation_space.shape[0])
-    for step in range(1, 20):
+    for step in range(1, 20):  # noqa: B007 (the step count is checked after the loop)
         obs, rewards, dones, infos = vec.step(np.zeros((2, 2), np.float32))
         assert rewards.dtype == np.float32 and len(infos) == 2
         if dones.any():
