@@ -1,9 +1,10 @@
 """How far from optimal are GA-MPC and MPPI? Plan costs against IPOPT's (docs/optimality.md).
 
 Examples:
-    python -m scripts.optimality_gap          # 6 runs x 8 states into results/optimality_gap
+    python -m scripts.optimality_gap          # 6 runs x 8 states into docs/optimality/gap
+    python -m scripts.optimality_gap --sources slow --out docs/optimality/slow
     python -m scripts.optimality_gap --states-per-source 2 --out /tmp/gap --overwrite
-    python -m scripts.optimality_gap --sources slow --out results/optimality_gap_slow
+    python -m scripts.optimality_gap --retable docs/optimality/gap   # tables, figure again
 
 Needs the ``nmpc`` extra (CasADi): ``pip install -e ".[nmpc]"``.
 """
@@ -21,9 +22,12 @@ from planners.evaluation.optimality import (
     GapStudyConfig,
     exceptions,
     markdown,
+    read_rows,
+    read_sources,
     run_study,
     summary_table,
     write_study,
+    write_tables,
 )
 
 
@@ -31,8 +35,11 @@ def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     p = argparse.ArgumentParser(prog="optimality_gap", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("results/optimality_gap"),
-                   help="output folder (default: results/optimality_gap); must not exist")
+    p.add_argument("--out", type=Path, default=Path("docs/optimality/gap"),
+                   help="output folder (default: docs/optimality/gap); must not exist")
+    p.add_argument("--retable", type=Path, metavar="DIR",
+                   help="run nothing: write table.md and gap.png of DIR again from its "
+                        "costs.csv and states.csv")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     p.add_argument("--sources", choices=sorted(SOURCE_SETS), default="default",
                    help="closed-loop runs the states come from (default: lap, parked, "
@@ -48,6 +55,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.retable is not None:
+        costs, states = args.retable / "costs.csv", args.retable / "states.csv"
+        if not (costs.is_file() and states.is_file()):
+            parser.error(f"--retable {args.retable} needs a study's costs.csv and states.csv")
+        files = write_tables(args.retable, read_sources(states), read_rows(costs))
+        print(files[0].read_text())
+        print(f"wrote {len(files)} files to {args.retable}")
+        return 0
     if args.out.exists() and not args.overwrite:
         parser.error(f"--out {args.out} exists; pass --overwrite to replace it")
     try:

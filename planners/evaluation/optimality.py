@@ -351,6 +351,32 @@ def markdown(table: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
+SOURCE_COLUMNS = (("ga-mpc", "50x10", "GA-MPC 50x10"), ("ga-mpc", "200x40", "GA-MPC 200x40"),
+                  ("ipopt-ramp", "-", "ramp optimum"), ("mppi", "50x10", "MPPI 500"))
+"""(planner, budget, header) of the per-run table's columns."""
+
+
+def source_markdown(sources: Sequence[str], rows: Sequence[dict]) -> str:
+    """Per closed-loop run: IPOPT's median cost and each column's median (max) cost / IPOPT.
+
+    ``sources[i]`` is the run state ``i`` was sampled from (``SampledState.source``).
+    """
+    lines = ["| run | states | IPOPT cost, median | "
+             + " | ".join(h for _, _, h in SOURCE_COLUMNS) + " |",
+             "|---|---|---|" + "---|" * len(SOURCE_COLUMNS)]
+    for source in dict.fromkeys(sources):
+        ids = {i for i, s in enumerate(sources) if s == source}
+        reference = [r["cost"] for r in rows if r["planner"] == "ipopt" and r["state"] in ids]
+        cells = []
+        for planner, budget, _ in SOURCE_COLUMNS:
+            ratio = [r["ratio"] for r in rows if r["state"] in ids
+                     and r["planner"] == planner and r["budget"] == budget]
+            cells.append(f"{np.median(ratio):.3f} ({np.max(ratio):.3f})" if ratio else "-")
+        lines.append(f"| {source} | {len(ids)} | {np.median(reference):.4f} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def plot_gap(table: Sequence[dict], path: Path) -> Path:
     """Median and p90 gap (cost / IPOPT - 1) against rollouts and against wall time."""
     from matplotlib.figure import Figure
@@ -396,12 +422,27 @@ def read_rows(path: Path) -> list[dict]:
         return [{k: kinds.get(k, str)(v) for k, v in r.items()} for r in csv.DictReader(f)]
 
 
+def read_sources(path: Path) -> list[str]:
+    """The source run of each state of a study's states.csv, in state order."""
+    with path.open() as f:
+        return [r["source"] for r in sorted(csv.DictReader(f), key=lambda r: int(r["state"]))]
+
+
+def write_tables(out: Path, sources: Sequence[str], rows: Sequence[dict],
+                 budgets=BUDGETS) -> list[Path]:
+    """table.md (the summary and the per-run tables) and gap.png of a study's rows."""
+    table = summary_table(rows, budgets)
+    path = out / "table.md"
+    path.write_text(markdown(table) + "\n\nBy run, median (max) of cost / IPOPT:\n\n"
+                    + source_markdown(sources, rows) + "\n")
+    return [path, plot_gap(table, out / "gap.png")]
+
+
 def write_study(out: Path, config: GapStudyConfig, states: Sequence[SampledState],
                 rows: Sequence[dict], info: dict) -> list[Path]:
-    """Write states.csv, costs.csv, table.md, summary.json, gap.png and config.json."""
+    """Write states.csv, costs.csv, summary.json, config.json, table.md and gap.png."""
     out.mkdir(parents=True, exist_ok=True)
-    files = [out / "states.csv", out / "costs.csv", out / "table.md", out / "summary.json",
-             out / "config.json"]
+    files = [out / "states.csv", out / "costs.csv", out / "summary.json", out / "config.json"]
     with files[0].open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["state", "source", "step", *STATE_NAMES, "v_ref", "n_obstacles"])
@@ -413,11 +454,8 @@ def write_study(out: Path, config: GapStudyConfig, states: Sequence[SampledState
         w = csv.DictWriter(f, columns, restval="")
         w.writeheader()
         w.writerows(rows)
-    table = summary_table(rows, config.budgets)
-    bad = exceptions(rows)
-    files[2].write_text(markdown(table) + "\n")
-    files[3].write_text(json.dumps({"table": table, "n_states": len(states),
-                                    "exceptions": bad, **info}, indent=2))
-    files[4].write_text(json.dumps(asdict(config), indent=2, default=str))
-    files.append(plot_gap(table, out / "gap.png"))
-    return files
+    files[2].write_text(json.dumps({"table": summary_table(rows, config.budgets),
+                                    "n_states": len(states), "exceptions": exceptions(rows),
+                                    **info}, indent=2))
+    files[3].write_text(json.dumps(asdict(config), indent=2, default=str))
+    return files + write_tables(out, [x.source for x in states], rows, config.budgets)

@@ -140,3 +140,22 @@ def test_make_results_add_replaces_one_policys_rows_and_names_both_commands(tmp_
     assert "(the rows of pure-pursuit)" in text
     assert json.loads((docs / "results" / "run.json").read_text())["additions"][0][
         "policies"] == ["pure-pursuit"]
+
+
+def test_optimality_gap_retable_writes_the_per_run_table_from_the_csvs(tmp_path, capsys):
+    from scripts.optimality_gap import main
+
+    (tmp_path / "states.csv").write_text("state,source\n1,parked\n0,lap\n2,parked\n")
+    lines = ["state,planner,budget,rollouts,cost,ratio,wall_time_s"]
+    for state, ipopt, ga in ((0, 0.1, 0.11), (1, 0.2, 0.3), (2, 0.4, 0.42)):
+        lines += [f"{state},ipopt,-,0,{ipopt},1.0,0.1",
+                  f"{state},ga-mpc,50x10,491,{ga},{ga / ipopt},0.01"]
+    (tmp_path / "costs.csv").write_text("\n".join(lines) + "\n")
+    assert main(["--retable", str(tmp_path)]) == 0
+    table = (tmp_path / "table.md").read_text()
+    assert "| ga-mpc | 50x10 | 491 | 1.100 | 1.420 |" in table  # ratios 1.1, 1.5, 1.05
+    assert "| lap | 1 | 0.1000 | 1.100 (1.100) | - | - | - |" in table
+    assert "| parked | 2 | 0.3000 | 1.275 (1.500) | - | - | - |" in table
+    assert (tmp_path / "gap.png").stat().st_size > 0
+    with pytest.raises(SystemExit):
+        main(["--retable", str(tmp_path / "nothing")])
