@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 
 import ga_drive_env
 from ga_drive_env.benchmark import time_steps, time_vector_steps
@@ -41,22 +42,41 @@ def bench_env(n_steps: int, highway_steps: int) -> dict:
     return out
 
 
-def bench_vec(n_steps: int, sizes: Sequence[int] = VEC_SIZES) -> dict:
-    """Car steps/s of the batched env at each size and of the single env, in the same run.
+def bench_vec(n_steps: int, sizes: Sequence[int] = VEC_SIZES, repeats: int = 3) -> dict:
+    """Car steps/s of the batched env at each size against the single env, in the same run.
 
     Traffic scenario, random actions; each batch size runs about ``n_steps`` car steps (at
-    least 20 batch steps).
+    least 20 batch steps). Each repeat times the single env, then every size (and the
+    largest size up to 64 on one numba thread: what one core gives, so the most that all
+    cores can give is that times their number); the ratio of a size is taken against the
+    single env of its own repeat, and the rows give the median and range over repeats.
     """
-    single = time_steps(lambda: gym.make(ga_drive_env.ENV_ID, scenario="traffic"), n_steps)
-    rows = []
-    for n in sizes:
-        rate = time_vector_steps(
-            lambda n=n: gym.make_vec(ga_drive_env.ENV_ID, num_envs=n,
-                                     vectorization_mode="vector_entry_point",
-                                     scenario="traffic"),
-            max(20, n_steps // n))
-        rows.append({"num_envs": n, "steps_per_s": rate, "ratio": rate / single})
-    return {"single_steps_per_s": single, "vector": rows}
+    import numba
+
+    one_thread = max(n for n in sizes if n <= 64)
+    rates: dict[tuple[int, int], list[float]] = {}
+    singles = []
+    for _ in range(repeats):
+        single = time_steps(lambda: gym.make(ga_drive_env.ENV_ID, scenario="traffic"), n_steps)
+        singles.append(single)
+        threads = numba.get_num_threads()
+        runs = [(n, threads) for n in sizes] + ([(one_thread, 1)] if threads > 1 else [])
+        for n, n_threads in runs:
+            numba.set_num_threads(n_threads)
+            try:
+                rate = time_vector_steps(
+                    lambda n=n: gym.make_vec(ga_drive_env.ENV_ID, num_envs=n,
+                                             vectorization_mode="vector_entry_point",
+                                             scenario="traffic"),
+                    max(20, n_steps // n))
+            finally:
+                numba.set_num_threads(threads)
+            rates.setdefault((n, n_threads), []).append(rate / single)
+    rows = [{"num_envs": n, "threads": t, "ratio": float(np.median(r)),
+             "ratio_min": float(min(r)), "ratio_max": float(max(r))}
+            for (n, t), r in rates.items()]
+    return {"single_steps_per_s": float(np.median(singles)), "repeats": repeats,
+            "vector": rows}
 
 
 def bench_planner(n_plans: int) -> list[dict]:
@@ -102,6 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=20_000, help="UrbanLap steps to time")
     p.add_argument("--highway-steps", type=int, default=300, help="racetrack-v0 steps to time")
     p.add_argument("--plans", type=int, default=200, help="plans to time per planner")
+    p.add_argument("--repeats", type=int, default=3,
+                   help="vec: timings of every size, each against its own single env")
     p.add_argument("--policy", default="ga-mpc", help="realtime: the policy driving the lap")
     p.add_argument("--json", type=Path, help="also write the figures here")
     args = p.parse_args(argv)
@@ -114,12 +136,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             print("racetrack-v0    highway-env not installed")
     elif args.what == "vec":
-        result = bench_vec(args.steps)
-        print(f"{'env':24s} {'steps/s':>10s} {'x single':>9s}")
-        print(f"{'gym.make (single)':24s} {result['single_steps_per_s']:10.0f} {1.0:9.1f}")
+        if args.repeats < 1:
+            p.error(f"--repeats must be >= 1, got {args.repeats}")
+        result = bench_vec(args.steps, repeats=args.repeats)
+        print(f"single gym.make env: {result['single_steps_per_s']:.0f} steps/s (median of "
+              f"{args.repeats}); batched env, car steps/s over the single env's:")
+        print(f"{'env':18s} {'threads':>7s} {'x single':>9s} {'range':>12s}")
         for row in result["vector"]:
-            print(f"{'make_vec N = ' + str(row['num_envs']):24s} {row['steps_per_s']:10.0f} "
-                  f"{row['ratio']:9.1f}")
+            print(f"{'make_vec N = ' + str(row['num_envs']):18s} {row['threads']:7d} "
+                  f"{row['ratio']:9.1f} {row['ratio_min']:5.1f}-{row['ratio_max']:<5.1f}")
     elif args.what == "realtime":
         result = {"runs": bench_realtime(args.policy)}
         print(f"{'machine':26s} {'threads':>7s} {'mean ms':>8s} {'p95 ms':>7s} {'max ms':>7s} "

@@ -159,3 +159,18 @@ def test_optimality_gap_retable_writes_the_per_run_table_from_the_csvs(tmp_path,
     assert (tmp_path / "gap.png").stat().st_size > 0
     with pytest.raises(SystemExit):
         main(["--retable", str(tmp_path / "nothing")])
+
+
+def test_vec_benchmark_rows_cover_every_size_and_the_one_thread_run():
+    import numba
+
+    from planners.cli.benchmark import bench_vec, main
+
+    result = bench_vec(40, sizes=(1, 2), repeats=2)  # a smoke test: no timing is asserted
+    rows = {(r["num_envs"], r["threads"]): r for r in result["vector"]}
+    assert (2, 1) in rows and result["repeats"] == 2
+    assert len(rows) == (3 if numba.get_num_threads() > 1 else 2)
+    assert all(r["ratio_min"] <= r["ratio"] <= r["ratio_max"] for r in rows.values())
+    with pytest.raises(SystemExit) as exc:
+        main(["vec", "--repeats", "0"])
+    assert exc.value.code == 2
