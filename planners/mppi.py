@@ -70,11 +70,12 @@ class MPPIConfig(HorizonConfig):
     """Sampled trajectories per iteration [-]."""
     n_iter: int = 1
     """Iterations per plan [-]; the rollout budget is ``n_samples * n_iter``."""
-    temperature: float = 0.05
+    temperature: float = 0.02
     """lambda of the exponential weights [-] (same unit as L_tot).
 
-    Set against the default cost weights: higher temperatures average the samples more,
-    drive slower and stall on the 4 m/s lap (trials in docs/tuning.md §3).
+    Small against the cost differences between samples (0.001-0.01 on a straight): higher
+    temperatures average near-equal weights of noise, plan far above the optimum and drive
+    slower (docs/optimality.md §4, trials in docs/tuning.md §3).
     """
     sigma: tuple[float, float] = (0.3, 1500.0)
     """Noise standard deviation on the input rates [rad/s, N m/s]."""
