@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import gymnasium as gym
+import numba
 import numpy as np
 
 import ga_drive_env
@@ -51,8 +52,6 @@ def bench_vec(n_steps: int, sizes: Sequence[int] = VEC_SIZES, repeats: int = 3) 
     cores can give is that times their number); the ratio of a size is taken against the
     single env of its own repeat, and the rows give the median and range over repeats.
     """
-    import numba
-
     one_thread = max(n for n in sizes if n <= 64)
     rates: dict[tuple[int, int], list[float]] = {}
     singles = []
