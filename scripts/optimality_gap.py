@@ -12,12 +12,14 @@ Needs the ``nmpc`` extra (CasADi): ``pip install -e ".[nmpc]"``.
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from planners.evaluation.optimality import (
+    BUDGETS,
     SOURCE_SETS,
     GapStudyConfig,
     exceptions,
@@ -59,7 +61,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         costs, states = args.retable / "costs.csv", args.retable / "states.csv"
         if not (costs.is_file() and states.is_file()):
             parser.error(f"--retable {args.retable} needs a study's costs.csv and states.csv")
-        files = write_tables(args.retable, read_sources(states), read_rows(costs))
+        config_path = args.retable / "config.json"  # the study's budgets, if it kept them
+        budgets = ([tuple(b) for b in json.loads(config_path.read_text())["budgets"]]
+                   if config_path.is_file() else BUDGETS)
+        files = write_tables(args.retable, read_sources(states), read_rows(costs), budgets)
         print(files[0].read_text())
         print(f"wrote {len(files)} files to {args.retable}")
         return 0
