@@ -410,6 +410,9 @@ def plot_gap(table: Sequence[dict], path: Path) -> Path:
         ax.set_ylim(bottom=0.0)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7, loc="center right")
+    times = [(h, lab) for h, lab in zip(*axes[1].get_legend_handles_labels(), strict=True)
+             if lab.endswith("median time")]
+    axes[1].legend(*zip(*times, strict=True), fontsize=7, loc="lower right")
     fig.savefig(path, dpi=120)
     return path
 
