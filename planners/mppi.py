@@ -9,16 +9,20 @@ re-centre on noisy 50-sample estimates; the warm start (the previous solution sh
 control period) already provides the iteration over time. ``n_iter`` can trade samples for
 iterations at equal budget.
 
-| symbol   | meaning                                                     | unit          |
-|----------|-------------------------------------------------------------|---------------|
-| U        | nominal input sequence (N, NU), held over each horizon step | rad/s, N m/s  |
-| eps_k    | noise of sample k, N(0, diag(sigma^2)) per step; eps_0 = 0  | rad/s, N m/s  |
-| S_k      | L_tot(U + eps_k) + lambda sum_t U_t^T Sigma^-1 eps_k,t      | -             |
-| lambda   | temperature                                                 | -             |
-| w_k      | exp(-(S_k - min S) / lambda) / sum, zero for non-finite S_k | -             |
-| U'       | U + sum_k w_k eps_k, clipped to the rate bounds             | rad/s, N m/s  |
+| symbol   | meaning                                                        | unit         |
+|----------|----------------------------------------------------------------|--------------|
+| U        | nominal input sequence (N, NU), held over each horizon step    | rad/s, N m/s |
+| rho      | noise correlation between consecutive steps, in [0, 1)         | -            |
+| eps_k    | noise of sample k, AR(1): eps_k,0 = sigma w_0,                 | rad/s, N m/s |
+|          | eps_k,t = rho eps_k,t-1 + sqrt(1 - rho^2) sigma w_t, w ~ N(0, 1) |            |
+| Sigma    | covariance of eps_k over the horizon, sigma^2 rho^abs(t - t')  | per input    |
+| S_k      | L_tot(U + eps_k) + lambda U^T Sigma^-1 eps_k                   | -            |
+| lambda   | temperature                                                    | -            |
+| w_k      | exp(-(S_k - min S) / lambda) / sum, zero for non-finite S_k    | -            |
+| U'       | U + sum_k w_k eps_k, clipped to the rate bounds                | rad/s, N m/s |
 
-Sample 0 is the nominal itself (zero noise), so the update never ignores the warm start.
+Sample 0 is the nominal itself (eps_0 = 0), so the update never ignores the warm start;
+rho = 0 (the default) is white noise.
 Noise is drawn serially from the ``np.random.Generator``; rollouts run in parallel.
 """
 
@@ -55,6 +59,7 @@ class MppiKernelParams(NamedTuple):
     temperature: float
     sigma_u1: float
     sigma_u2: float
+    rho: float
     model_dt: float
     n_sub: int
 
@@ -79,6 +84,8 @@ class MPPIConfig(HorizonConfig):
     """
     sigma: tuple[float, float] = (0.3, 1500.0)
     """Noise standard deviation on the input rates [rad/s, N m/s]."""
+    noise_correlation: float = 0.0
+    """rho of the AR(1) noise between horizon steps [-], in [0, 1); 0 is white noise."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -87,13 +94,19 @@ class MPPIConfig(HorizonConfig):
         check_positive("MPPIConfig", "temperature", self.temperature)
         if len(self.sigma) != 2 or not all(math.isfinite(v) and v > 0 for v in self.sigma):
             raise ValueError(f"MPPIConfig.sigma must be two finite values > 0, got {self.sigma!r}")
+        if not (isinstance(self.noise_correlation, (int, float))
+                and not isinstance(self.noise_correlation, bool)
+                and 0.0 <= self.noise_correlation < 1.0):
+            raise ValueError("MPPIConfig.noise_correlation must be in [0, 1), got "
+                             f"{self.noise_correlation!r}")
 
     @cached_property
     def _kernel(self) -> MppiKernelParams:
         return MppiKernelParams(
             n_steps=self.n_steps, n_samples=self.n_samples, n_iter=self.n_iter,
             temperature=self.temperature, sigma_u1=float(self.sigma[0]),
-            sigma_u2=float(self.sigma[1]), model_dt=self.model_dt, n_sub=self.n_sub)
+            sigma_u2=float(self.sigma[1]), rho=float(self.noise_correlation),
+            model_dt=self.model_dt, n_sub=self.n_sub)
 
     def kernel(self) -> MppiKernelParams:
         """The settings as the NamedTuple the MPPI kernel takes (built once)."""
@@ -148,6 +161,47 @@ def shift_inputs(nominal, fraction, out):
 
 
 @njit(cache=True)
+def draw_noise(m, rng, noise):
+    """Fill noise (K, N, NU) with AR(1) samples of correlation ``m.rho``; sample 0 is zero.
+
+    eps_0 = sigma w_0, eps_t = rho eps_t-1 + sqrt(1 - rho^2) sigma w_t keeps the variance
+    sigma^2 at every step; draws are serial, in sample, step, input order.
+    """
+    innovation_u1 = math.sqrt(1.0 - m.rho ** 2) * m.sigma_u1
+    innovation_u2 = math.sqrt(1.0 - m.rho ** 2) * m.sigma_u2
+    noise[0] = 0.0
+    for k in range(1, noise.shape[0]):
+        noise[k, 0, IU_DDELTA] = m.sigma_u1 * rng.standard_normal()
+        noise[k, 0, IU_DTAU] = m.sigma_u2 * rng.standard_normal()
+        for i in range(1, noise.shape[1]):
+            noise[k, i, IU_DDELTA] = (m.rho * noise[k, i - 1, IU_DDELTA]
+                                      + innovation_u1 * rng.standard_normal())
+            noise[k, i, IU_DTAU] = (m.rho * noise[k, i - 1, IU_DTAU]
+                                    + innovation_u2 * rng.standard_normal())
+
+
+@njit(cache=True)
+def control_term(nominal, noise, rho, sigma_u1, sigma_u2):
+    """U^T Sigma^-1 eps for AR(1) noise of correlation ``rho`` (Williams et al.'s term).
+
+    With the whitening w_0 = x_0 / sigma, w_t = (x_t - rho x_t-1) / (sigma sqrt(1 - rho^2)),
+    Sigma^-1 = L^T L, so U^T Sigma^-1 eps = sum_t w_t(U) w_t(eps); at rho = 0 it is
+    sum_t U_t eps_t / sigma^2. nominal and noise are (N, NU).
+    """
+    total = (nominal[0, IU_DDELTA] * noise[0, IU_DDELTA] / sigma_u1 ** 2
+             + nominal[0, IU_DTAU] * noise[0, IU_DTAU] / sigma_u2 ** 2)
+    scale = 1.0 - rho ** 2
+    for i in range(1, nominal.shape[0]):
+        total += ((nominal[i, IU_DDELTA] - rho * nominal[i - 1, IU_DDELTA])
+                  * (noise[i, IU_DDELTA] - rho * noise[i - 1, IU_DDELTA])
+                  / (sigma_u1 ** 2 * scale)
+                  + (nominal[i, IU_DTAU] - rho * nominal[i - 1, IU_DTAU])
+                  * (noise[i, IU_DTAU] - rho * noise[i - 1, IU_DTAU])
+                  / (sigma_u2 ** 2 * scale))
+    return total
+
+
+@njit(cache=True)
 def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states, history):
     """One MPPI plan (all iterations in one call); ``nominal`` (N, NU) is updated in place.
 
@@ -179,14 +233,9 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
     updated = np.empty((n, NU))
     n_nonfinite = 0
     for it in range(m.n_iter):
+        draw_noise(m, rng, noise)
         for k in range(m.n_samples):
             for i in range(n):
-                if k == 0:
-                    noise[k, i, IU_DDELTA] = 0.0
-                    noise[k, i, IU_DTAU] = 0.0
-                else:
-                    noise[k, i, IU_DDELTA] = m.sigma_u1 * rng.standard_normal()
-                    noise[k, i, IU_DTAU] = m.sigma_u2 * rng.standard_normal()
                 samples[k, i, IU_DDELTA] = nominal[i, IU_DDELTA] + noise[k, i, IU_DDELTA]
                 samples[k, i, IU_DTAU] = nominal[i, IU_DTAU] + noise[k, i, IU_DTAU]
         evaluate_population(x0, samples, 0, v_ref, predictions, m.model_dt, m.n_sub, track, vp,
@@ -196,11 +245,8 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
             if not math.isfinite(costs[k]):
                 n_nonfinite += 1
                 continue
-            control = 0.0  # lambda U^T Sigma^-1 eps (Williams et al.)
-            for i in range(n):
-                control += (nominal[i, IU_DDELTA] * noise[k, i, IU_DDELTA] / m.sigma_u1 ** 2
-                            + nominal[i, IU_DTAU] * noise[k, i, IU_DTAU] / m.sigma_u2 ** 2)
-            costs[k] += m.temperature * control
+            costs[k] += m.temperature * control_term(nominal, noise[k], m.rho, m.sigma_u1,
+                                                     m.sigma_u2)
             lowest = min(lowest, costs[k])
         history[it] = lowest
         if mppi_weights(costs, m.temperature, weights):

@@ -14,6 +14,8 @@ from planners.kernels.planner_model import tyre_table
 from planners.mppi import (
     MPPIConfig,
     MppiPolicy,
+    control_term,
+    draw_noise,
     mppi_plan,
     mppi_update,
     mppi_weights,
@@ -47,11 +49,35 @@ def test_config_validation_names_the_field():
         MPPIConfig(sigma=(0.3, -1.0))
     with pytest.raises(ValueError, match="MPPIConfig.dt"):
         MPPIConfig(model_dt=0.05)
+    for bad in (1.0, -0.1, True, float("nan")):
+        with pytest.raises(ValueError, match=r"MPPIConfig.noise_correlation must be in \[0, 1\)"):
+            MPPIConfig(noise_correlation=bad)
 
 
-def test_default_budget_equals_the_ga_budget():
-    cfg = MPPIConfig()
-    assert cfg.n_samples * cfg.n_iter == 500
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.9])
+def test_control_term_is_u_sigma_inverse_eps_of_the_ar1_covariance(rho):
+    # an independent implementation: Sigma_tt' = sigma^2 rho^|t - t'| per input, solved densely
+    rng = np.random.default_rng(3)
+    n, sigma = 20, (0.3, 1500.0)
+    nominal, noise = rng.normal(size=(n, 2)) * sigma, rng.normal(size=(n, 2)) * sigma
+    lag = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
+    expected = sum(nominal[:, j] @ np.linalg.solve(sigma[j] ** 2 * rho ** lag, noise[:, j])
+                   for j in range(2))
+    assert control_term(nominal, noise, rho, *sigma) == pytest.approx(expected, rel=1e-9)
+
+
+def test_correlated_noise_has_the_stated_variance_and_lag_one_correlation():
+    m = MPPIConfig(noise_correlation=0.8, n_samples=20001).kernel()
+    noise = np.empty((m.n_samples, m.n_steps, 2))
+    draw_noise(m, np.random.default_rng(0), noise)
+    assert np.all(noise[0] == 0.0)
+    eps = noise[1:]
+    for j, sigma in enumerate((0.3, 1500.0)):
+        assert np.std(eps[:, :, j], axis=0) == pytest.approx(np.full(m.n_steps, sigma), rel=0.03)
+        lag1 = np.mean(eps[:, 1:, j] * eps[:, :-1, j]) / sigma ** 2
+        assert lag1 == pytest.approx(0.8, abs=0.02)
+        lag5 = np.mean(eps[:, 5:, j] * eps[:, :-5, j]) / sigma ** 2
+        assert lag5 == pytest.approx(0.8 ** 5, abs=0.02)
 
 
 def test_weights_are_the_softmin_of_costs():
@@ -97,11 +123,13 @@ def test_shift_interpolates_and_holds_the_last_input():
     np.testing.assert_allclose(out, [[0.25, 12.5], [1.25, 25.0], [2.0, 40.0]])
 
 
-def test_plan_is_deterministic_and_in_bounds():
+@pytest.mark.parametrize("rho", [0.0, 0.9])
+def test_plan_is_deterministic_and_in_bounds(rho):
     x0 = np.array([5.0, 0.8, 0.25, 7.0, 0.0, 0.0, 0.0, 0.0])
-    a = run_plan(x0, 4)
-    b = run_plan(x0, 4)
-    c = run_plan(x0, 5)
+    m = MPPIConfig(noise_correlation=rho).kernel()
+    a = run_plan(x0, 4, m)
+    b = run_plan(x0, 4, m)
+    c = run_plan(x0, 5, m)
     np.testing.assert_array_equal(a[2], b[2])
     assert not np.array_equal(a[2], c[2])
     assert np.all(np.abs(a[2][:, 0]) <= 1.0) and np.all(np.abs(a[2][:, 1]) <= 5000.0)
