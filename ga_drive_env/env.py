@@ -13,7 +13,6 @@ from gymnasium import spaces
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.cost import CostWeights
-from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
@@ -111,7 +110,7 @@ class UrbanLapEnv(gym.Env):
         self.track = load_track(self.config.track)
         self.v_ref = (self.scenario.default_v_ref if self.config.v_ref is None
                       else float(self.config.v_ref))
-        self.friction = self._friction_profile()
+        self.friction = self.scenario.plant_friction(self.config.mu)
         self.friction.check_on(self.track.length)
         self.mu = self.friction.base
         """Plant friction away from the friction patches [-]."""
@@ -165,18 +164,6 @@ class UrbanLapEnv(gym.Env):
         self._plan_overlay: np.ndarray | None = None
         self._trail: list[tuple[float, float]] = []
         self._renderer = None
-
-    def _friction_profile(self) -> FrictionProfile:
-        """The plant's friction: a ``mu`` profile, else the scenario's patches on ``mu``.
-
-        A number is the friction away from the scenario's patches (everywhere on a scenario
-        without patches); a :class:`FrictionProfile` replaces the scenario's altogether.
-        """
-        mu = self.config.mu
-        if isinstance(mu, FrictionProfile):
-            return mu
-        profile = self.scenario.friction or FrictionProfile(base=self.scenario.default_mu)
-        return profile if mu is None else dataclasses.replace(profile, base=float(mu))
 
     def _time_limit(self) -> float:
         """The configured time limit, else twice the lap time at v_ref plus 30 s [s]."""

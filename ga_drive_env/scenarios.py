@@ -8,6 +8,7 @@ key raises, so a misspelt one cannot be dropped silently.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import MISSING, dataclass, fields
 from functools import cache
@@ -73,6 +74,18 @@ class ScenarioSpec:
     def default_mu(self) -> float:
         """Plant friction when none is given: dry road (0.7) if listed, else the last [-]."""
         return 0.7 if 0.7 in self.mus else self.mus[-1]
+
+    def plant_friction(self, mu: float | FrictionProfile | None = None) -> FrictionProfile:
+        """The plant's friction along the road for an env given ``mu``.
+
+        A number is the friction away from the scenario's patches (everywhere on a scenario
+        without patches); a :class:`FrictionProfile` replaces the scenario's altogether; None
+        is the scenario's own profile, else ``default_mu`` everywhere.
+        """
+        if isinstance(mu, FrictionProfile):
+            return mu
+        profile = self.friction or FrictionProfile(base=self.default_mu)
+        return profile if mu is None else dataclasses.replace(profile, base=float(mu))
 
     def paper_outcome_at(self, mu: float) -> str:
         """What the paper reports for this experiment at plant friction ``mu`` [-]."""

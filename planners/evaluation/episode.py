@@ -49,6 +49,10 @@ class EpisodeSpec:
         return {"scenario": self.scenario, "v_ref": self.v_ref, "mu": mu,
                 "track": self.track, "time_limit": self.time_limit}
 
+    def plant_friction(self) -> FrictionProfile:
+        """The friction along the road that the episode's plant drives on."""
+        return get_scenario(self.scenario).plant_friction(self.env_kwargs()["mu"])
+
 
 @dataclass
 class EpisodeResult:

@@ -183,12 +183,7 @@ FRICTION_COLOUR = "#17becf"
 
 def friction_patches(spec) -> tuple:
     """The friction patches an episode's plant drove on: its own, else its scenario's."""
-    if spec.friction_patches is not None:
-        return tuple(spec.friction_patches)
-    if spec.scenario in SCENARIO_NAMES:
-        profile = get_scenario(spec.scenario).friction
-        return profile.patches if profile is not None else ()
-    return ()
+    return spec.plant_friction().patches if spec.scenario in SCENARIO_NAMES else ()
 
 
 def _draw_friction(ax, track: Track, patches: Sequence) -> list:
@@ -310,8 +305,9 @@ def _draw_friction_estimate(ax, results: Sequence[EpisodeResult], track: Track, 
             ax.fill_between(s[keep], mu_hat[keep] - band, mu_hat[keep] + band, color=colour,
                             alpha=0.08, lw=0)
         if keep.any():
-            ax.hlines(r.spec.mu, s[keep][0], s[keep][-1], colors=colour, ls="--", lw=0.8)
-            top = max(top, float(np.max(mu_hat[keep])), r.spec.mu)
+            plant = r.spec.plant_friction().at(s[keep])
+            ax.plot(s[keep], plant, color=colour, ls="--", lw=0.8)
+            top = max(top, float(np.max(mu_hat[keep])), float(np.max(plant)))
     ax.set_ylim(0.0, top + 0.1)  # the bands start at +-2 std0 about the nominal mu
     ax.set_ylabel("mu [-]")
     ax.grid(alpha=0.3)

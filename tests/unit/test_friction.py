@@ -127,3 +127,20 @@ def test_top_view_draws_the_episode_s_friction_patches():
                       friction_patches=(FrictionPatch(10.0, 20.0, 0.2),))
     assert friction_patches(own) == (FrictionPatch(10.0, 20.0, 0.2),)
     assert friction_patches(EpisodeSpec("pure-pursuit", "lap", 8.0, 0.7, 0)) == ()
+
+
+def test_an_episode_s_plant_friction_is_the_env_s():
+    from planners.evaluation.episode import EpisodeSpec
+
+    cases = [EpisodeSpec("ga-mpc", "wet_patch", 8.0, 0.7, 0),
+             EpisodeSpec("ga-mpc", "wet_patch", 8.0, 0.9, 0),
+             EpisodeSpec("ga-mpc", "lap", 8.0, 0.4, 0,
+                         friction_patches=(FrictionPatch(180.0, 330.0, 0.3),)),
+             EpisodeSpec("ga-mpc", "friction", 8.0, 0.3, 0)]
+    s = np.linspace(0.0, 449.0, 1000)
+    for spec in cases:
+        env = gym.make("GaDrive/UrbanLap-v0", **spec.env_kwargs()).unwrapped
+        np.testing.assert_array_equal(spec.plant_friction().at(s), env.friction.at(s))
+    wet, drier, own, uniform = (spec.plant_friction().at([100.0, 217.0]) for spec in cases)
+    assert list(wet) == [0.7, 0.3] and list(drier) == [0.9, 0.3]
+    assert list(own) == [0.4, 0.3] and list(uniform) == [0.3, 0.3]
