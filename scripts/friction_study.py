@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ga_drive_env.tracks.track import Track
+from planners.cli.evaluate import check_sweep
 from planners.evaluation.friction_study import (
     FrictionStudyConfig,
     run_study,
@@ -66,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      workers=args.workers,
                                      extra={"command": command, "machine": machine_line()})
         for _, sweep in config.sweeps():
-            sweep.episodes()  # every option checked before the first episode
+            check_sweep(sweep)  # what an episode would reject, before the first one runs
     except (TypeError, ValueError) as err:
         parser.error(str(err))
     try:

@@ -128,6 +128,12 @@ def test_script_writes_tables_csv_and_figures(tmp_path, capsys):
     with pytest.raises(SystemExit):
         friction_study.main(["--out", str(out), "--quiet"])  # exists, no --overwrite
     assert "exists" in capsys.readouterr().err
+    for bad, field in ((["--mus", "3.0"], "mu"), (["--seeds", "-1"], "--seeds"),
+                       (["--time-limit", "0"], "--time-limit")):
+        with pytest.raises(SystemExit) as exc:
+            friction_study.main([*bad, "--out", str(tmp_path / "bad"), "--quiet"])
+        assert exc.value.code == 2 and field in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()
 
 
 def test_the_estimate_panel_draws_the_plant_friction_along_the_road(urban_lap):
