@@ -26,6 +26,7 @@ import json
 import re
 import shlex
 import sys
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -217,10 +218,13 @@ def run_and_plot(args: argparse.Namespace, config: EvalConfig | None = None
     metrics = read_metrics(data_dir / "metrics.json")
     write_summary(metrics, data_dir, "ga-drive results")
     track = Track.urban_lap()
+    rows_of = Counter(row["policy"] for row in rows)
     for policy in config.policies:
         own = [r for r in results if r.spec.policy == policy]
         folder = args.docs / "figures" / policy.replace(":", "-")
-        write_figures(own, track, folder, top_views=policy == "ga-mpc")
+        # the compute-time figure spans all of a policy's episodes: not from a partial --add
+        write_figures(own, track, folder, top_views=policy == "ga-mpc",
+                      compute_times=len(own) == rows_of[policy])
     return metrics
 
 

@@ -508,10 +508,12 @@ name -> (episodes of the scenario, track) -> [(figure, file name)]."""
 
 
 def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
-                  top_views: bool = True) -> list[Path]:
+                  top_views: bool = True, compute_times: bool = True) -> list[Path]:
     """Save the figures that fit the scenarios present; returns the PNG paths.
 
-    ``top_views=False`` skips the one-per-episode top views (the comparison figures stay).
+    ``top_views=False`` skips the one-per-episode top views (the comparison figures stay);
+    ``compute_times=False`` skips the compute-time figure, which spans every episode given
+    (for a run that re-ran only some of a policy's episodes).
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -536,5 +538,6 @@ def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
                                  f"{', '.join(SCENARIO_FIGURES)}")
             for fig, name in SCENARIO_FIGURES[figure](group, track):
                 save(fig, name)
-    save(compute_time(results), "compute_time.png")
+    if compute_times:
+        save(compute_time(results), "compute_time.png")
     return written

@@ -114,8 +114,9 @@ def test_make_results_add_replaces_one_policys_rows_and_names_both_commands(tmp_
     from scripts import make_results
 
     assert evaluate_policy.main(["--policy", "pure-pursuit", "ga-mpc", "--scenario", "lap",
-                                 "--v-ref", "8", "--time-limit", "1", "--out", str(tmp_path),
-                                 "--run-name", "r", "--no-figures", "--quiet"]) == 0
+                                 "parked", "--v-ref", "8", "--time-limit", "1", "--out",
+                                 str(tmp_path), "--run-name", "r", "--no-figures",
+                                 "--quiet"]) == 0
     docs = tmp_path / "docs"
     (docs / "results").mkdir(parents=True)
     (docs / "results" / "metrics.json").write_text((tmp_path / "r" / "metrics.json").read_text())
@@ -132,14 +133,22 @@ def test_make_results_add_replaces_one_policys_rows_and_names_both_commands(tmp_
     assert make_results.main(["--add", "--policy", "pure-pursuit", "--scenario", "lap",
                               "--v-ref", "8", "--workers", "1", *base]) == 0
     rows = json.loads((docs / "results" / "metrics.json").read_text())
-    assert [(r["policy"], r["termination"]) for r in rows] == [
-        ("pure-pursuit", "lap_complete"), ("ga-mpc", "time_limit")]
+    assert [(r["policy"], r["scenario"], r["termination"]) for r in rows] == [
+        ("pure-pursuit", "lap", "lap_complete"), ("ga-mpc", "lap", "time_limit"),
+        ("pure-pursuit", "parked", "time_limit"), ("ga-mpc", "parked", "time_limit")]
+    figures = docs / "figures" / "pure-pursuit"
+    assert (figures / "signals_lap.png").exists()
+    # a compute-time figure of the lap alone would stand for both scenarios: not written
+    assert not (figures / "compute_time.png").exists()
     text = (docs / "results.md").read_text()
     assert ("Produced by `python -m scripts.make_results --seeds 0` on machine A, then "
             "`python -m scripts.make_results --add --policy pure-pursuit") in text
     assert "(the rows of pure-pursuit)" in text
     assert json.loads((docs / "results" / "run.json").read_text())["additions"][0][
         "policies"] == ["pure-pursuit"]
+    assert make_results.main(["--add", "--policy", "pure-pursuit", "--scenario", "lap",
+                              "parked", "--v-ref", "8", "--workers", "1", *base]) == 0
+    assert (figures / "compute_time.png").exists()  # every pure-pursuit episode re-ran
 
 
 def test_optimality_gap_retable_writes_the_per_run_table_from_the_csvs(tmp_path, capsys):
