@@ -75,6 +75,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted: nothing written", file=sys.stderr)
         return 130
+    except RuntimeError as err:  # failed episodes, listed by configuration
+        print(f"friction_study: {err}; nothing written", file=sys.stderr)
+        return 1
     track = Track.urban_lap()
     figures = {"settling": settling_figure(episodes["friction"])}
     for case in config.patch_cases:

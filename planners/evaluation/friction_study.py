@@ -278,7 +278,8 @@ def run_study(config: FrictionStudyConfig, progress: bool = True
         if results.interrupted:
             raise KeyboardInterrupt
         if results.failures:
-            raise RuntimeError(f"{len(results.failures)} episodes failed: {results.failures}")
+            listed = "; ".join(str(f) for f in results.failures)
+            raise RuntimeError(f"{len(results.failures)} episodes failed: {listed}")
         finished = list(results)
         cases.append((case, study_rows(case, finished)))
         episodes[case] = finished
