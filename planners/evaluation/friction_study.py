@@ -126,11 +126,12 @@ def stretches(profile: FrictionProfile) -> list[Stretch]:
 
 
 def stretch_settle_times(result: EpisodeResult,
-                         band: float = SETTLE_BAND) -> list[tuple[Stretch, float]]:
-    """Settle time [s] of the estimate on each stretch the episode drove on.
+                         band: float = SETTLE_BAND) -> list[tuple[Stretch, float, int]]:
+    """(stretch, settle time [s], loaded periods) on each stretch the episode drove on.
 
-    NaN where its tyres were never loaded on the stretch or the estimate left the band
-    before the stretch's end; empty for a policy without an estimate.
+    The settle time is NaN where the tyres were never loaded on the stretch (0 loaded
+    periods) or the estimate was outside the band at the stretch's end; the list is empty
+    for a policy without an estimate.
     """
     d = result.diagnostics
     if "mu_hat" not in d:
@@ -141,8 +142,9 @@ def stretch_settle_times(result: EpisodeResult,
     for stretch in stretches(result.spec.plant_friction()):
         on = (s >= stretch.s_start) & (s < stretch.s_end)
         if on.any():
-            out.append((stretch, settling_time(t[on], d["mu_hat"][on], d["mu_loaded"][on] > 0,
-                                               stretch.mu, band)))
+            loaded = d["mu_loaded"][on] > 0
+            out.append((stretch, settling_time(t[on], d["mu_hat"][on], loaded, stretch.mu, band),
+                        int(np.count_nonzero(loaded))))
     return out
 
 
@@ -155,10 +157,12 @@ def study_rows(case: str, results: Sequence[EpisodeResult]) -> list[dict]:
                 "lap_time_s": r.metrics["lap_time_s"], "max_abs_y_m": r.metrics["max_abs_y_m"]}
         settles = stretch_settle_times(r)
         if not settles:
-            rows.append({**base, "s_start": "", "s_end": "", "stretch_mu": "", "settle_s": ""})
-        for stretch, settle in settles:
+            rows.append({**base, "s_start": "", "s_end": "", "stretch_mu": "",
+                         "loaded_periods": "", "settle_s": ""})
+        for stretch, settle, n_loaded in settles:
             rows.append({**base, "s_start": stretch.s_start, "s_end": stretch.s_end,
-                         "stretch_mu": stretch.mu, "settle_s": settle})
+                         "stretch_mu": stretch.mu, "loaded_periods": n_loaded,
+                         "settle_s": settle})
     return rows
 
 
@@ -173,21 +177,34 @@ def _ends(rows: Sequence[dict]) -> str:
     return ", ".join(f"{e} (seed {r['seed']})" for e, r in zip(ends, rows, strict=True))
 
 
+def _settle_cell(row: dict | None) -> str:
+    """A stretch's settle time, or why there is none."""
+    if row is None:
+        return "not reached"
+    if row["loaded_periods"] == 0:
+        return "unloaded"
+    return "not settled" if math.isnan(row["settle_s"]) else f"{row['settle_s']:.2f}"
+
+
 def _stretch_label(a: float, b: float, mu: float) -> str:
     to = "the end" if math.isinf(b) else f"{b:g} m"
     return f"s {a:g} m to {to}, mu {mu:g}"
 
 
 def case_table(rows: Sequence[dict]) -> str:
-    """Markdown: per policy and plant mu, end, lap, max |y| and settle times per seed."""
+    """Markdown: per policy and plant mu, end, lap, max |y| and settle times per seed.
+
+    A stretch without a settle time says why: ``unloaded`` (the tyres were never loaded
+    there), ``not settled`` (outside the band at its end) or ``not reached``.
+    """
     episodes: dict[tuple, dict[int, dict]] = {}
-    settles: dict[tuple, dict[tuple, dict[int, float]]] = {}
+    settles: dict[tuple, dict[tuple, dict[int, dict]]] = {}
     for row in rows:
         key = (row["policy"], row["plant_mu"])
         episodes.setdefault(key, {}).setdefault(row["seed"], row)
         if row["s_start"] != "":
             stretch = (row["s_start"], row["s_end"], row["stretch_mu"])
-            settles.setdefault(key, {}).setdefault(stretch, {})[row["seed"]] = row["settle_s"]
+            settles.setdefault(key, {}).setdefault(stretch, {})[row["seed"]] = row
     lines = [md_row(["policy", "plant mu", "end", "lap [s]", "max |y| [m]", "settle [s]"]),
              "|---|---|---|---|---|---|"]
     for key, by_seed in episodes.items():
@@ -196,7 +213,7 @@ def case_table(rows: Sequence[dict]) -> str:
         settle = "<br>".join(
             ("" if stretch[0] == 0.0 and math.isinf(stretch[1]) else
              f"{_stretch_label(*stretch)}: ")
-            + _per_seed([values.get(seed, math.nan) for seed in by_seed], "{:.2f}")
+            + " / ".join(_settle_cell(values.get(seed)) for seed in by_seed)
             for stretch, values in per_stretch.items())
         lines.append(md_row([key[0], f"{key[1]:g}", _ends(eps),
                              _per_seed([e["lap_time_s"] for e in eps], "{:.2f}"),
@@ -236,7 +253,7 @@ def settling_figure(results: Sequence[EpisodeResult], window: tuple[float, float
 
 
 STUDY_COLUMNS = ("case", "policy", "plant_mu", "seed", "termination", "lap_time_s",
-                 "max_abs_y_m", "s_start", "s_end", "stretch_mu", "settle_s")
+                 "max_abs_y_m", "s_start", "s_end", "stretch_mu", "loaded_periods", "settle_s")
 """Columns of settle.csv."""
 
 

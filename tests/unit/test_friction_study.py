@@ -1,6 +1,7 @@
 """The friction study: stretches, settle times per stretch, its tables and its script."""
 
 import csv
+import dataclasses
 import math
 
 import numpy as np
@@ -57,9 +58,10 @@ def test_settle_time_is_taken_per_stretch_against_its_own_friction():
     mu_hat[36:] = 0.7
     r = _episode("ga-mpc-adaptive", s, mu_hat, loaded, (FrictionPatch(20.0, 30.0, 0.3),))
     got = stretch_settle_times(r)
-    assert [st for st, _ in got] == [Stretch(0.0, 20.0, 0.7), Stretch(20.0, 30.0, 0.3),
-                                     Stretch(30.0, math.inf, 0.7)]
-    dry, wet, after = (v for _, v in got)
+    assert [st for st, _, _ in got] == [Stretch(0.0, 20.0, 0.7), Stretch(20.0, 30.0, 0.3),
+                                        Stretch(30.0, math.inf, 0.7)]
+    assert [n for _, _, n in got] == [1, 1, 1]
+    dry, wet, after = (v for _, v, _ in got)
     assert dry == 0.0
     assert wet == pytest.approx(2 * 0.05)  # in the band from step 24, loaded first at 22
     assert after == pytest.approx(1 * 0.05)  # 0.66 at step 34 is within 0.05 of 0.7
@@ -73,27 +75,34 @@ def test_settle_is_nan_when_never_loaded_or_outside_the_band_at_the_stretch_end(
     loaded = np.zeros(30)
     loaded[21] = 1.0
     r = _episode("mppi-adaptive", s, mu_hat, loaded, (FrictionPatch(20.0, 30.0, 0.3),))
-    (dry, before), (wet, on_patch) = stretch_settle_times(r)  # the ego never reached 30 m
-    assert (dry.mu, wet.mu) == (0.7, 0.3)
+    (dry, before, n_dry), (wet, on_patch, n_wet) = stretch_settle_times(r)  # not beyond 30 m
+    assert (dry.mu, wet.mu) == (0.7, 0.3) and (n_dry, n_wet) == (0, 1)
     assert math.isnan(before)  # no loaded period before 20 m
     assert math.isnan(on_patch)  # still 0.2 off the patch's friction at its end
 
 
-def test_case_table_lists_per_seed_values_and_labels_the_stretches():
+def test_case_table_lists_per_seed_values_and_says_why_a_settle_time_is_missing():
+    patches = (FrictionPatch(20.0, 30.0, 0.3),)
     s = np.arange(40.0)
     loaded = np.zeros(40)
-    loaded[[5, 22]] = 1.0
-    mu_hat = np.where((s >= 22) & (s < 30), 0.3, 0.7)
-    patches = (FrictionPatch(20.0, 30.0, 0.3),)
+    loaded[[5, 22]] = 1.0  # none after 30 m
+    settled = _episode("ga-mpc-adaptive", s, np.where((s >= 22) & (s < 30), 0.3, 0.7), loaded,
+                       patches)
+    stuck = _episode("ga-mpc-adaptive", s, np.where(s >= 22, 0.5, 0.7), loaded, patches)
+    stuck.spec = dataclasses.replace(stuck.spec, seed=1)
+    short = _episode("ga-mpc-adaptive", s[:25], np.where(s[:25] >= 22, 0.3, 0.7), loaded[:25],
+                     patches)  # ends on the patch
+    short.spec = dataclasses.replace(short.spec, seed=2)
     rows = study_rows("wet", [_episode("ga-mpc", s, None, None, patches, "off_road"),
-                              _episode("ga-mpc-adaptive", s, mu_hat, loaded, patches)])
-    with_stretch = [r for r in rows if r["s_start"] != ""]
-    assert len(rows) == 1 + len(with_stretch) and len(with_stretch) == 3
-    table = case_table(rows)
-    lines = table.splitlines()
-    assert lines[2].startswith("| ga-mpc | 0.7 | off_road | 12.50 | 1.20 | - |")
-    assert "s 0 m to 20 m, mu 0.7: 0.00<br>s 20 m to 30 m, mu 0.3: 0.00" in lines[3]
-    assert "s 30 m to the end, mu 0.7: -" in lines[3]
+                              settled, stuck, short])
+    assert len(rows) == 1 + 3 + 3 + 2 and rows[0]["s_start"] == ""
+    lines = case_table(rows).splitlines()
+    assert lines[2] == "| ga-mpc | 0.7 | off_road | 12.50 | 1.20 | - |"
+    cell = lines[3].split(" | ")[-1]
+    assert cell.split("<br>") == [
+        "s 0 m to 20 m, mu 0.7: 0.00 / 0.00 / 0.00",
+        "s 20 m to 30 m, mu 0.3: 0.00 / not settled / 0.00",
+        "s 30 m to the end, mu 0.7: unloaded / unloaded / not reached |"]
 
 
 def test_config_pairs_each_planner_with_its_twin_and_checks_them():
