@@ -4,6 +4,7 @@ Examples:
     python -m scripts.optimality_gap          # 6 runs x 8 states into docs/optimality/gap
     python -m scripts.optimality_gap --sources slow --out docs/optimality/slow
     python -m scripts.optimality_gap --states-per-source 2 --out /tmp/gap --overwrite
+    python -m scripts.optimality_gap --mppi-temperature 0.005 --out docs/optimality/gap_mppi0.005
     python -m scripts.optimality_gap --retable docs/optimality/gap   # tables, figure again
 
 Needs the ``nmpc`` extra (CasADi): ``pip install -e ".[nmpc]"``.
@@ -49,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--states-per-source", type=int, default=8, help="states per run")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ipopt-max-iter", type=int, default=500)
+    p.add_argument("--mppi-temperature", type=float, default=GapStudyConfig.mppi_temperature,
+                   help="lambda of the MPPI plans (default: MPPI's own, %(default)g)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
 
@@ -74,6 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = GapStudyConfig(sources=SOURCE_SETS[args.sources],
                                 states_per_source=args.states_per_source, seed=args.seed,
                                 ipopt_max_iter=args.ipopt_max_iter,
+                                mppi_temperature=args.mppi_temperature,
                                 extra={"sources": args.sources})
     except ValueError as err:
         parser.error(str(err))

@@ -41,6 +41,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ga_drive_env import ENV_ID
+from ga_drive_env.checks import check_positive
 from ga_drive_env.kernels.chs import wrap_s
 from ga_drive_env.state import IX_S, NU, NX, STATE_NAMES
 from planners.base import Plan, SupportsPlan
@@ -112,6 +113,8 @@ class GapStudyConfig:
     """IPOPT tolerance [-]."""
     threads: int = 1
     """numba threads of the GA-MPC and MPPI plans [-]."""
+    mppi_temperature: float = MPPIConfig.temperature
+    """lambda of the study's MPPI plans [-] (default: MPPI's own)."""
     extra: dict = field(default_factory=dict, compare=False)
     """Free-form metadata written to config.json."""
 
@@ -121,6 +124,7 @@ class GapStudyConfig:
         if self.states_per_source < 1:
             raise ValueError(f"GapStudyConfig.states_per_source must be >= 1, "
                              f"got {self.states_per_source}")
+        check_positive("GapStudyConfig", "mppi_temperature", self.mppi_temperature)
         for n_pop, n_gen in self.budgets:
             if n_pop < N_KEPT or n_gen < 1:
                 raise ValueError(f"GapStudyConfig.budgets: N_pop must be >= {N_KEPT} and "
@@ -210,6 +214,7 @@ class _Planners:
         from planners.nmpc.problem import ShootingProblem, SolverSettings  # the nmpc extra
 
         self.cfg = cfg = GAConfig()
+        self.mppi_temperature = config.mppi_temperature
         vp = context.vehicle.kernel()
         track = context.track
         cp = cfg.weights.kernel(context.vehicle, (float(track.bound_low),
@@ -232,7 +237,7 @@ class _Planners:
         return inputs, time.perf_counter() - start
 
     def mppi(self, x: SampledState, n_samples: int, seed: int):
-        m = MPPIConfig(n_samples=n_samples).kernel()
+        m = MPPIConfig(n_samples=n_samples, temperature=self.mppi_temperature).kernel()
         nominal = np.empty_like(x.previous)
         shift_inputs(np.ascontiguousarray(x.previous), min(x.dt / self.cfg.dt, 1.0), nominal)
         p = self.problem

@@ -204,6 +204,21 @@ def test_study_scores_every_planner_against_ipopt(straight_context):
     assert {t["planner"] for t in summary_table(rows, config.budgets)} >= {"ga-mpc", "ipopt"}
 
 
+def test_study_mppi_plans_at_the_configured_temperature(straight_context):
+    from planners.evaluation.optimality import GapStudyConfig, SampledState, _Planners
+    from planners.mppi import MPPIConfig
+
+    assert GapStudyConfig().mppi_temperature == MPPIConfig().temperature
+    x0 = start_state(straight_context.track, 100.0, 7.0, y=0.5)
+    state = SampledState("test", 0, x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)), 0.05)
+    default, same, hot = (_Planners(straight_context, GapStudyConfig(mppi_temperature=t))
+                          .mppi(state, 50, 0)[0] for t in (0.02, 0.02, 5.0))
+    np.testing.assert_array_equal(default, same)
+    assert not np.allclose(default, hot)
+    with pytest.raises(ValueError, match="GapStudyConfig.mppi_temperature"):
+        GapStudyConfig(mppi_temperature=-1.0)
+
+
 def test_gap_script_refuses_an_existing_folder(tmp_path):
     from scripts.optimality_gap import main
 
