@@ -20,6 +20,7 @@ from ga_drive_env import ENV_ID
 from ga_drive_env.friction import FrictionPatch, FrictionProfile
 from ga_drive_env.highway.bridge import ENV_PREFIX
 from ga_drive_env.highway.env import HighwayBridgeEnv
+from ga_drive_env.kernels.vehicle import with_friction
 from ga_drive_env.scenarios import get_scenario
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
@@ -144,7 +145,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         states=states, inputs=inputs, clearances=clearances, plan_times=np.asarray(plan_times),
         stage_costs=np.asarray(stage_costs), termination=info["termination"],
         v_ref=base.v_ref, dt=base.dt, y_bounds=(base.track.bound_low, base.track.bound_high),
-        track=base.track.table(), vehicle_kernel=base.nominal_vehicle.kernel())
+        track=base.track.table(), **plant_model(base))
     metrics = {"policy": spec.policy, "scenario": spec.scenario, "track": spec.track,
                "v_ref": spec.v_ref, "mu": spec.mu, "seed": spec.seed, **metrics}
     return EpisodeResult(
@@ -154,6 +155,18 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         termination=info["termination"], metrics=metrics, obstacle_names=obstacle_names(env),
         diagnostics={name: np.array([row.get(name, np.nan) for row in diagnostics])
                      for name in dict.fromkeys(k for row in diagnostics for k in row)})
+
+
+def plant_model(base) -> dict:
+    """The plant's vehicle kernel and friction breakpoints of an unwrapped env (metrics' keys).
+
+    The urban env drives the nominal car on its own friction profile; the highway bridge's
+    plant is its nominal car.
+    """
+    if isinstance(base, HighwayBridgeEnv):
+        return {"vehicle_kernel": base.nominal_vehicle.kernel()}
+    return {"vehicle_kernel": with_friction(base.nominal_vehicle.kernel(), base.friction.base),
+            "friction_breaks": base.friction.breakpoints()}
 
 
 def default_spec(env: gym.Env, policy: str, seed: int) -> EpisodeSpec:

@@ -16,23 +16,33 @@ from functools import cached_property
 import numpy as np
 
 from ga_drive_env.kernels.chs import heading_curvature
-from ga_drive_env.kernels.vehicle import derivatives
+from ga_drive_env.kernels.friction import friction_at
+from ga_drive_env.kernels.vehicle import derivatives, with_friction
 from ga_drive_env.state import IX_OMEGA, IX_S, IX_VX, IX_VY, IX_Y, NX
 
+NO_PATCHES = (np.empty(0), np.empty(0))
+"""Friction breakpoints of a uniform road (``FrictionProfile.breakpoints`` without patches)."""
 
-def body_accelerations(states: np.ndarray, inputs: np.ndarray, track, vehicle_kernel
+
+def body_accelerations(states: np.ndarray, inputs: np.ndarray, track, vehicle_kernel,
+                       friction_breaks: tuple[np.ndarray, np.ndarray] = NO_PATCHES
                        ) -> np.ndarray:
     """(T, 2) body-frame accelerations [a_x, a_y] [m/s^2] at each recorded state.
 
     ``a_x = dV_x/dt - omega V_y`` and ``a_y = dV_y/dt + omega V_x``, with the derivatives taken
-    from the model (eq:GA_model) at the state and the input applied from it.
+    from the plant's model (eq:GA_model) at the state and the input applied from it, on the
+    friction the plant drives on there: ``vehicle_kernel.mu`` away from the patches whose
+    breakpoints ``(s [m], mu [-])`` are ``friction_breaks`` (the plant's own rule,
+    ``kernels/friction.py``).
     """
+    s_breaks, mu_breaks = friction_breaks
     out = np.empty((len(inputs), 2))
     dx = np.empty(NX)
     for k in range(len(inputs)):
         x = states[k]
-        theta_c, kappa = heading_curvature(track, x[0])
-        derivatives(x, inputs[k], theta_c, kappa, vehicle_kernel, dx)
+        theta_c, kappa = heading_curvature(track, x[IX_S])
+        mu = friction_at(vehicle_kernel.mu, s_breaks, mu_breaks, track.length, x[IX_S])
+        derivatives(x, inputs[k], theta_c, kappa, with_friction(vehicle_kernel, mu), dx)
         out[k, 0] = dx[IX_VX] - x[IX_OMEGA] * x[IX_VY]
         out[k, 1] = dx[IX_VY] + x[IX_OMEGA] * x[IX_VX]
     return out
@@ -101,7 +111,9 @@ class EpisodeData:
     track: object
     """The track table (for the model's accelerations)."""
     vehicle_kernel: object
-    """Plant vehicle kernel parameters."""
+    """Plant vehicle kernel parameters, with the road's friction away from the patches."""
+    friction_breaks: tuple[np.ndarray, np.ndarray] = NO_PATCHES
+    """Breakpoints ``(s [m], mu [-])`` of the plant's friction patches (none: uniform)."""
 
     @property
     def steps(self) -> int:
@@ -126,7 +138,8 @@ class EpisodeData:
     @cached_property
     def accelerations(self) -> np.ndarray:
         """(T, 2) body-frame accelerations (:func:`body_accelerations`) [m/s^2]."""
-        return body_accelerations(self.states, self.inputs, self.track, self.vehicle_kernel)
+        return body_accelerations(self.states, self.inputs, self.track, self.vehicle_kernel,
+                                  self.friction_breaks)
 
     @cached_property
     def plan_time_summary(self) -> dict[str, float]:
@@ -213,8 +226,9 @@ METRIC_COLUMNS = tuple(m.name for m in METRICS)
 def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.ndarray,
                     plan_times: np.ndarray, stage_costs: np.ndarray, termination: str,
                     v_ref: float, dt: float, y_bounds: tuple[float, float], track,
-                    vehicle_kernel, table: Sequence[Metric] = METRICS
-                    ) -> dict[str, float | bool | str]:
+                    vehicle_kernel,
+                    friction_breaks: tuple[np.ndarray, np.ndarray] = NO_PATCHES,
+                    table: Sequence[Metric] = METRICS) -> dict[str, float | bool | str]:
     """Metrics of one episode: every computed column of ``table``, in its order.
 
     Args:
@@ -228,11 +242,13 @@ def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.nd
         dt: control period [s].
         y_bounds: the planner's lateral bounds (b_yl, b_yh) [m].
         track: the track table (for the model's accelerations).
-        vehicle_kernel: plant vehicle kernel parameters.
+        vehicle_kernel: plant vehicle kernel parameters, with the road's friction away from
+            the patches (not a planner's nominal car: the comfort columns are the plant's).
+        friction_breaks: breakpoints ``(s [m], mu [-])`` of the plant's friction patches.
         table: the metrics to compute (default every one).
     """
     data = EpisodeData(states=states, inputs=inputs, clearances=clearances,
                        plan_times=plan_times, stage_costs=stage_costs, termination=termination,
                        v_ref=v_ref, dt=dt, y_bounds=y_bounds, track=track,
-                       vehicle_kernel=vehicle_kernel)
+                       vehicle_kernel=vehicle_kernel, friction_breaks=friction_breaks)
     return {m.name: m.compute(data) for m in table if m.compute is not None}

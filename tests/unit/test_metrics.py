@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from ga_drive_env.kernels.chs import TrackTable
-from ga_drive_env.state import IX_OMEGA, IX_S, IX_TAU, IX_VX, IX_Y, NX
+from ga_drive_env.state import IX_OMEGA, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y, NX
+from ga_drive_env.tracks.track import load_track
 from ga_drive_env.vehicle import VehicleParams
 from planners.evaluation.episode import EpisodeSpec
 from planners.evaluation.metrics import (
@@ -66,6 +67,57 @@ def test_body_accelerations_of_a_steady_turn_and_a_straight_drive():
     f_f = pac(1.1 * 0.5 / (10 + eps))
     f_r = pac(-1.4 * 0.5 / (10 + eps))
     assert acc[0, 1] == pytest.approx(2 * (f_r + f_f) / P.m, rel=1e-9)
+
+
+def _sliding_states(n: int, v_y: float = 1.0) -> np.ndarray:
+    """States of a car sliding sideways at ``v_y`` [m/s] (both axles' slip alike)."""
+    x = np.zeros((n + 1, NX))
+    x[:, IX_S] = np.linspace(0.0, 900.0, n + 1)
+    x[:, IX_VX] = 8.0
+    x[:, IX_VY] = v_y
+    return x
+
+
+def test_lateral_acceleration_of_the_plant_stays_under_its_friction_ceiling():
+    # the Pacejka peak is mu F_z per tyre, four tyres carry m g: |a_y| <= mu g
+    x = _sliding_states(40)
+    x[:, IX_VY] = np.linspace(0.0, 4.0, 41)  # slip angles from 0 past the tyres' peak
+    plant = dataclasses.replace(P, mu=0.2).kernel()
+    a_y = np.abs(body_accelerations(x, np.zeros((40, 2)), STRAIGHT, plant)[:, 1])
+    g = P.fz * 4 / P.m
+    assert a_y.max() <= 0.2 * g * (1 + 1e-12)
+    assert a_y.max() > 0.98 * 0.2 * g  # the peak is reached, so the bound is what is tested
+    nominal = np.abs(body_accelerations(x, np.zeros((40, 2)), STRAIGHT, P.kernel())[:, 1])
+    # the peak force scales with mu
+    np.testing.assert_allclose(nominal[1:] / a_y[1:], 0.7 / 0.2, rtol=1e-9)
+
+
+def test_body_accelerations_follow_the_friction_patches():
+    from ga_drive_env.friction import FrictionPatch, FrictionProfile
+
+    profile = FrictionProfile(base=0.7, patches=(FrictionPatch(200.0, 400.0, 0.3),))
+    x = _sliding_states(9)  # s = 0, 100, ..., 800: 300 m on the patch, 200 and 400 on ramps
+    acc = body_accelerations(x, np.zeros((9, 2)), STRAIGHT, P.kernel(), profile.breakpoints())
+    for k in range(9):
+        own = dataclasses.replace(P, mu=float(profile.at(x[k, IX_S]))).kernel()
+        alone = body_accelerations(x[k:k + 2], np.zeros((1, 2)), STRAIGHT, own)
+        np.testing.assert_allclose(acc[k], alone[0], rtol=1e-12)
+    assert abs(acc[3, 1]) == pytest.approx(abs(acc[0, 1]) * 0.3 / 0.7, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_comfort_metrics_of_an_episode_use_the_plant_friction():
+    from planners.evaluation.episode import run_spec
+
+    spec = EpisodeSpec("pure-pursuit", "friction", 8.0, 0.2, 0, time_limit=30.0)
+    result = run_spec(spec, record_plans=False)
+    track = load_track("urban_lap").table()
+    plant = body_accelerations(result.states, result.inputs, track,
+                               dataclasses.replace(P, mu=0.2).kernel())
+    nominal = body_accelerations(result.states, result.inputs, track, P.kernel())
+    assert result.metrics["rms_lat_accel_mps2"] == rms(plant[:, 1])
+    assert result.metrics["rms_jerk_mps3"] == rms_jerk(plant, 0.05)
+    assert rms(nominal[:, 1]) > 2.0 * rms(plant[:, 1])  # the planner's car would be far off
 
 
 def test_episode_metrics_of_a_hand_made_trajectory():
