@@ -13,18 +13,26 @@ from gymnasium import spaces
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.cost import CostWeights
-from ga_drive_env.info import StepInfo
+from ga_drive_env.friction import write_friction
+from ga_drive_env.info import info_of
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
-from ga_drive_env.kernels.episode import END_NAMES, LAP_COMPLETE, StepParams, env_step
+from ga_drive_env.kernels.episode import (
+    END_NAMES,
+    LAP_COMPLETE,
+    Cars,
+    EnvParams,
+    StepParams,
+    World,
+    env_step,
+    make_cars,
+    make_world,
+)
 from ga_drive_env.kernels.obstacles import IO_S
-from ga_drive_env.kernels.reward import NR
-from ga_drive_env.kernels.step import make_work
 from ga_drive_env.observation import build_observation, observation_space
 from ga_drive_env.obstacles import as_array, check_on_track
-from ga_drive_env.reward import terms_dict
 from ga_drive_env.scenarios import get_scenario
-from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y, NX
+from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from ga_drive_env.tracks.track import load_track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
 
@@ -111,59 +119,70 @@ class UrbanLapEnv(gym.Env):
         self.v_ref = (self.scenario.default_v_ref if self.config.v_ref is None
                       else float(self.config.v_ref))
         self.friction = self.scenario.plant_friction(self.config.mu)
+        """The plant's road friction (planners never see it)."""
         self.friction.check_on(self.track.length)
-        self.mu = self.friction.base
-        """Plant friction away from the friction patches [-]."""
-        self._mu_s, self._mu_values = self.friction.breakpoints()
         self.nominal_vehicle: VehicleParams = default_vehicle()
-        self._plant = dataclasses.replace(self.nominal_vehicle, mu=self.mu)
         obstacles = (self.scenario.obstacles if self.config.obstacles is None
                      else self.config.obstacles)
         # obstacles lie within the narrowest road: its narrowest side, on both sides
         narrowest = (self.track.road_width if self.track.constant_width else
                      2.0 * float(np.min(self.track.half_widths(self.track.s_knots))))
         check_on_track(obstacles, self.track.length, narrowest)
-        self._obstacles_t0 = as_array(obstacles)
+        self._scenario_obstacles = as_array(obstacles)
+        self._scenario_obstacles.setflags(write=False)
         self._obstacle_labels = [o.label for o in obstacles]
         self._ended: str | None = BEFORE_RESET  # why the episode ended; None while it runs
         self.dt = CONTROL_PERIOD
-        self._table = self.track.table()
-        self._xy = self.track.position(np.linspace(0.0, self.track.length,
-                                                   self._table.theta.shape[0]))
-        self._xy.setflags(write=False)
+        table = self.track.table()
+        xy = self.track.position(np.linspace(0.0, self.track.length, table.theta.shape[0]))
+        xy.setflags(write=False)
         bounds = (self.track.bound_low, self.track.bound_high)
-        self._cost = CostWeights().kernel(self.nominal_vehicle, bounds)
-        self._reward = self.config.reward_weights.kernel(
-            self.config.reward, bounds, self.nominal_vehicle.ddelta_max,
-            self.nominal_vehicle.dtau_max)
+        cfg = self.config
         self.time_limit = self._time_limit()
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        self.observation_space = observation_space(self.config.n_preview,
-                                                   self.config.n_obstacles_observed)
-        self._state = np.zeros(NX)
-        self._work = make_work()
-        self._u = np.zeros(2)
-        cfg = self.config
-        self._step_params = StepParams(
-            mode=ACTION_MODES.index(cfg.action_mode), plant_dt=PLANT_STEP,
-            n_sub=int(round(CONTROL_PERIOD / PLANT_STEP)), period=CONTROL_PERIOD,
-            half_width=0.5 * self.track.road_width, lap_distance=cfg.laps * self.track.length,
-            ego_a=self.nominal_vehicle.semi_axes[0], ego_b=self.nominal_vehicle.semi_axes[1],
-            preview_spacing=float(cfg.preview_spacing), n_preview=int(cfg.n_preview),
-            n_obstacles_observed=int(cfg.n_obstacles_observed),
-            obstacle_range=float(cfg.obstacle_range))
-        self._terms = np.zeros(NR)
-        self._obstacles = self._obstacles_t0.copy()
-        self._start_obstacles = self._obstacles_t0.copy()
-        self._gaps = np.empty(len(obstacles))
-        self._obs = np.zeros(self.observation_space.shape, dtype=np.float32)
-        self._start_s = 0.0
-        self._time = 0.0
-        self._steps = 0
+        self.observation_space = observation_space(cfg.n_preview, cfg.n_obstacles_observed)
+        self.params = EnvParams(
+            track=table, xy=xy, vehicle=self.nominal_vehicle.kernel(),
+            cost=CostWeights().kernel(self.nominal_vehicle, bounds),
+            reward=cfg.reward_weights.kernel(cfg.reward, bounds, self.nominal_vehicle.ddelta_max,
+                                             self.nominal_vehicle.dtau_max),
+            step=StepParams(
+                mode=ACTION_MODES.index(cfg.action_mode), plant_dt=PLANT_STEP,
+                n_sub=int(round(CONTROL_PERIOD / PLANT_STEP)), period=CONTROL_PERIOD,
+                half_width=0.5 * self.track.road_width,
+                lap_distance=cfg.laps * self.track.length,
+                ego_a=self.nominal_vehicle.semi_axes[0], ego_b=self.nominal_vehicle.semi_axes[1],
+                preview_spacing=float(cfg.preview_spacing), n_preview=int(cfg.n_preview),
+                n_obstacles_observed=int(cfg.n_obstacles_observed),
+                obstacle_range=float(cfg.obstacle_range)))
+        """The road and the constant parameters for kernels
+        (:class:`~ga_drive_env.kernels.episode.EnvParams`)."""
+        self.world: World = make_world(1, len(obstacles), self.friction.breakpoints()[0].shape[0])
+        """This env's obstacles and road friction as one car's kernel arrays."""
+        self.cars: Cars = make_cars(1, self.observation_space.shape[0])
+        """This env's car as kernel arrays (one car)."""
+        self.world.n_obstacles[0] = len(obstacles)
+        write_friction(self.friction, self.world, 0)
         self._plan_overlay: np.ndarray | None = None
         self._trail: list[tuple[float, float]] = []
         self._renderer = None
+
+    @property
+    def mu(self) -> float:
+        """Plant friction away from the friction patches [-]."""
+        return self.friction.base
+
+    def attach(self, world: World, cars: Cars) -> None:
+        """Keep this env's car in ``world`` and ``cars``, one-car views of a batch's arrays.
+
+        The batched env gives each sub-env its rows (``kernels.episode.car_rows``), so a
+        reset writes the batch in place. The rows must have room for this env's obstacles and
+        friction breakpoints; its obstacle count and friction are written into them.
+        """
+        world.n_obstacles[0] = self.world.n_obstacles[0]
+        write_friction(self.friction, world, 0)
+        self.world, self.cars = world, cars
 
     def _time_limit(self) -> float:
         """The configured time limit, else twice the lap time at v_ref plus 30 s [s]."""
@@ -186,45 +205,58 @@ class UrbanLapEnv(gym.Env):
         if self.config.v_ref_range is not None:
             self.v_ref = float(rng.uniform(*self.config.v_ref_range))
             self.time_limit = self._time_limit()
+        w, c = self.world, self.cars
+        k = int(w.n_obstacles[0])
+        start_obstacles = w.obstacles_t0[0, :k]
+        start_obstacles[:] = self._scenario_obstacles
         s0 = self.scenario.start_s
         y0 = 0.0
         v0 = self.v_ref
-        self._start_obstacles = self._obstacles_t0.copy()
         if self.config.randomize:
             s0 = float(rng.uniform(0.0, self.track.length))
             y0 = float(rng.uniform(-0.5, 0.5))
             v0 = float(self.v_ref * rng.uniform(0.8, 1.2))
             # obstacles keep their spacing to the ego start, jittered by +-10 m
-            shift = s0 - self.scenario.start_s + rng.uniform(-10.0, 10.0, len(self._gaps))
-            self._start_obstacles[:, IO_S] = (self._start_obstacles[:, IO_S] + shift) \
-                % self.track.length
-        theta_c, _ = heading_curvature(self._table, s0)
-        self._state[:] = 0.0
-        self._state[IX_S] = s0
-        self._state[IX_Y] = y0
-        self._state[IX_PSI] = theta_c
-        self._state[IX_VX] = v0
-        self._state[IX_TAU] = self._plant.drag_torque(v0)
-        self._start_s = s0
-        self._time = 0.0
-        self._steps = 0
-        self._obstacles[:] = self._start_obstacles
+            shift = s0 - self.scenario.start_s + rng.uniform(-10.0, 10.0, k)
+            start_obstacles[:, IO_S] = (start_obstacles[:, IO_S] + shift) % self.track.length
+        sp = self.params.step
+        theta_c, _ = heading_curvature(self.params.track, s0)
+        x = c.states[0]
+        x[:] = 0.0
+        x[IX_S] = s0
+        x[IX_Y] = y0
+        x[IX_PSI] = theta_c
+        x[IX_VX] = v0
+        x[IX_TAU] = self.nominal_vehicle.drag_torque(v0)  # drag does not depend on friction
+        c.inputs[0] = 0.0
+        c.times[0] = 0.0
+        c.v_refs[0] = self.v_ref
+        c.start_s[0] = s0
+        c.time_limits[0] = self.time_limit
+        c.terms[0] = 0.0
+        c.step_costs[0] = 0.0
+        c.ends[0] = 0
+        c.rewards[0] = 0.0
+        obstacles = w.obstacles[0, :k]
+        obstacles[:] = start_obstacles
+        gaps = w.gaps[0, :k]
         self._plan_overlay = None
         self._trail = []
-        ego_clearances(self._state, self._obstacles, self._xy, self._table,
-                       *self.nominal_vehicle.semi_axes, self._gaps)
-        if self._gaps.size and self._gaps.min() < 0.0:
-            j = int(np.argmin(self._gaps))
+        ego_clearances(x, obstacles, self.params.xy, self.params.track, sp.ego_a, sp.ego_b,
+                       gaps)
+        if k and gaps.min() < 0.0:
+            j = int(np.argmin(gaps))
             raise ValueError(f"obstacle {j} ({self._obstacle_labels[j]}) overlaps the ego at "
-                             f"its start (s = {s0:.1f} m, gap {self._gaps[j]:.2f} m): move the "
+                             f"its start (s = {s0:.1f} m, gap {gaps[j]:.2f} m): move the "
                              "obstacle or the start")
         self._ended = None
-        self._observe()
-        self._terms[:] = 0.0
-        info = self._info(None, terms_dict(self._terms), np.zeros(2), 0.0)
+        build_observation(x, self.v_ref, obstacles, self.params.track, self.params.vehicle,
+                          sp.half_width, sp.preview_spacing, sp.n_preview,
+                          sp.n_obstacles_observed, sp.obstacle_range, c.observations[0])
+        info = info_of(w, c, 0, None)
         if self.render_mode == "human":
             self.render()
-        return self._obs.copy(), info
+        return c.observations[0].copy(), info
 
     def step(self, action):
         """Apply one 20 Hz action: five 0.01 s RK4 plant steps, then move the obstacles."""
@@ -238,47 +270,19 @@ class UrbanLapEnv(gym.Env):
             when = "before reset()" if self._ended == BEFORE_RESET else \
                 f"after the episode ended ({self._ended})"
             raise RuntimeError(f"step() called {when}; call reset() first")
-        self._time += self.dt
-        self._steps += 1
-        step_cost, end, reward = env_step(
-            a0, a1, self._state, self._u, self._work, self._start_obstacles, self._time,
-            self._obstacles, self._gaps, self.v_ref, self._start_s, self.time_limit,
-            self._table, self._xy, self._plant.kernel(), self._mu_s, self._mu_values,
-            self._cost, self._reward,
-            self._step_params, self._obs, self._terms)
+        c = self.cars
+        env_step(0, a0, a1, self.world, c, self.params)
+        end = int(c.ends[0])
         reason = END_NAMES[end]
         self._ended = reason
         terminated = 0 < end < LAP_COMPLETE
         truncated = end >= LAP_COMPLETE
         if self.render_mode is not None:
-            self._trail.append(self.track.to_global(self._state[IX_S], self._state[IX_Y]))
+            self._trail.append(self.track.to_global(c.states[0, IX_S], c.states[0, IX_Y]))
             if self.render_mode == "human":
                 self.render()
-        info = self._info(reason, terms_dict(self._terms), self._u, step_cost)
-        return self._obs.copy(), float(reward), terminated, truncated, info
-
-    # ------------------------------------------------------------------ pieces
-    def _observe(self) -> None:
-        sp = self._step_params
-        build_observation(self._state, self.v_ref, self._obstacles, self._table,
-                          self._plant.kernel(), sp.half_width, sp.preview_spacing, sp.n_preview,
-                          sp.n_obstacles_observed, sp.obstacle_range, self._obs)
-
-    def _info(self, reason: str | None, terms: dict[str, float], u: np.ndarray,
-              stage_cost: float) -> StepInfo:
-        return StepInfo(
-            state=self._state.copy(),
-            obstacles=self._obstacles.copy(),
-            v_ref=self.v_ref,
-            time=self._time,
-            progress=float(self._state[IX_S] - self._start_s),
-            min_clearance=float(self._gaps.min()) if self._gaps.size else math.inf,
-            clearances=self._gaps.copy(),
-            input=np.array(u, dtype=np.float64),
-            stage_cost=float(stage_cost),
-            termination=reason,
-            reward_terms=terms,
-        )
+        info = info_of(self.world, c, 0, reason)
+        return c.observations[0].copy(), float(c.rewards[0]), terminated, truncated, info
 
     # ------------------------------------------------------------------ drawing
     def show_plan(self, states: np.ndarray | None) -> None:
@@ -295,8 +299,9 @@ class UrbanLapEnv(gym.Env):
         if self._renderer is None:
             self._renderer = Renderer(self.track, human=self.render_mode == "human")
         frame = self._renderer.draw(
-            state=self._state, obstacles=self._obstacles, vehicle=self.nominal_vehicle,
-            trail=self._trail, plan=self._plan_overlay, time=self._time, v_ref=self.v_ref)
+            state=self.cars.states[0], obstacles=self.world.obstacles[0, :self.world.n_obstacles[0]],
+            vehicle=self.nominal_vehicle, trail=self._trail, plan=self._plan_overlay,
+            time=float(self.cars.times[0]), v_ref=self.v_ref)
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:

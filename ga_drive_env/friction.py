@@ -1,8 +1,9 @@
 """Friction that changes along the road: a base value and patches with linear transitions.
 
 ``EnvConfig.mu`` is a number (the whole road) or a :class:`FrictionProfile`: a wet patch, a
-painted line, a shaded icy corner. The plant evaluates the profile at the start of each
-0.01 s plant step (``kernels/friction.py``); planners never see it.
+painted line, a shaded icy corner. :func:`write_friction` puts a profile into a car's row of
+the env's world arrays; the plant evaluates it there at the start of each 0.01 s plant step
+(``kernels/friction.py::road_friction``); planners never see it.
 """
 
 from __future__ import annotations
@@ -100,6 +101,17 @@ class FrictionProfile:
         if s_b.size == 0:
             return np.full(s.shape, self.base)
         return np.interp(s, s_b, mu_b, left=self.base, right=self.base)
+
+
+def write_friction(profile: FrictionProfile, world, i: int) -> None:
+    """Write ``profile`` as car ``i``'s road friction in ``world``
+    (:class:`~ga_drive_env.kernels.episode.World`, with room for its breakpoints)."""
+    s_b, mu_b = profile.breakpoints()
+    b = s_b.shape[0]
+    world.mu_base[i] = profile.base
+    world.mu_s[i, :b] = s_b
+    world.mu_values[i, :b] = mu_b
+    world.n_breaks[i] = b
 
 
 def parse_patches(text: str) -> tuple[FrictionPatch, ...]:

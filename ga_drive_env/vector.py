@@ -43,11 +43,15 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ga_drive_env.env import UrbanLapEnv
-from ga_drive_env.info import StepInfo
-from ga_drive_env.kernels.episode import END_NAMES, LAP_COMPLETE, batch_step
-from ga_drive_env.kernels.obstacles import NO
-from ga_drive_env.kernels.reward import NR, REWARD_TERM_NAMES
-from ga_drive_env.state import IX_S, NU, NX
+from ga_drive_env.info import StepInfo, info_of, info_row
+from ga_drive_env.kernels.episode import (
+    END_NAMES,
+    LAP_COMPLETE,
+    batch_step,
+    car_rows,
+    make_cars,
+    make_world,
+)
 
 SHARED_OPTIONS = ("track", "action_mode", "laps", "n_preview", "preview_spacing",
                   "n_obstacles_observed", "obstacle_range", "reward", "reward_weights")
@@ -56,8 +60,6 @@ MAX_ENVS = 65_536
 """Most sub-envs of one batch [-]."""
 END_REASONS = np.array(END_NAMES, dtype=object)
 """``END_NAMES`` as an array, indexed by the kernel's end codes."""
-INFO_KEYS = ("state", "obstacles", "v_ref", "time", "progress", "min_clearance",
-             "clearances", "input", "stage_cost", "termination", "reward_terms")
 
 
 class UrbanLapVectorEnv(VectorEnv):
@@ -107,31 +109,16 @@ class UrbanLapVectorEnv(VectorEnv):
         self.track = first.track
         self.dt = first.dt
 
-        n, k_max = self.num_envs, max(e._obstacles_t0.shape[0] for e in self.envs)
-        self._n_obstacles = np.array([e._obstacles_t0.shape[0] for e in self.envs], np.int64)
-        self._states = np.zeros((n, NX))
-        self._inputs = np.zeros((n, NU))
-        self._works = np.zeros((n, 6, NX))
-        self._obstacles_t0 = np.full((n, k_max, NO), np.nan)
-        self._obstacles = np.full((n, k_max, NO), np.nan)
-        self._gaps = np.full((n, k_max), np.nan)
-        self._times = np.zeros(n)
-        self._v_refs = np.zeros(n)
-        self._start_s = np.zeros(n)
-        self._time_limits = np.zeros(n)
-        self._mus = np.array([e.mu for e in self.envs])
-        b_max = max(e._mu_s.shape[0] for e in self.envs)
-        self._n_breaks = np.array([e._mu_s.shape[0] for e in self.envs], np.int64)
-        self._mu_s = np.zeros((n, b_max))
-        self._mu_values = np.zeros((n, b_max))
-        for i, e in enumerate(self.envs):
-            self._mu_s[i, :self._n_breaks[i]] = e._mu_s
-            self._mu_values[i, :self._n_breaks[i]] = e._mu_values
-        self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
-        self._terms = np.zeros((n, NR))
-        self._step_costs = np.zeros(n)
-        self._ends = np.zeros(n, np.int64)
-        self._rewards = np.zeros(n)
+        n = self.num_envs
+        self.world = make_world(n, max(int(e.world.n_obstacles[0]) for e in self.envs),
+                                max(int(e.world.n_breaks[0]) for e in self.envs))
+        """Every car's obstacles and friction (:class:`~ga_drive_env.kernels.episode.World`)."""
+        self.cars = make_cars(n, self.single_observation_space.shape[0])
+        """Every car's arrays (:class:`~ga_drive_env.kernels.episode.Cars`)."""
+        self.params = first.params
+        """The shared kernel parameters (every sub-env's are equal: SHARED_OPTIONS)."""
+        for i, env in enumerate(self.envs):
+            env.attach(*car_rows(self.world, self.cars, i))
         self._autoreset = np.zeros(n, dtype=bool)
         self._terminations = np.full(n, None, dtype=object)
         self._actions = np.zeros((n, 2))
@@ -151,7 +138,7 @@ class UrbanLapVectorEnv(VectorEnv):
         for i, s in enumerate(seeds):
             self._reset_env(i, s)
         self._autoreset[:] = False
-        return self._obs.copy(), self._infos(np.ones(self.num_envs, bool))
+        return self.cars.observations.copy(), self._infos(np.ones(self.num_envs, bool))
 
     def step(self, actions: np.ndarray):
         """Step every sub-env one control period (see the module docstring on autoreset)."""
@@ -166,96 +153,49 @@ class UrbanLapVectorEnv(VectorEnv):
         for i in np.flatnonzero(resetting):
             self._reset_env(i, None)
         active = ~resetting
-        e = self.envs[0]
-        batch_step(self._actions, active, self._states, self._inputs, self._works,
-                   self._obstacles_t0, self._n_obstacles, self._times, self._obstacles,
-                   self._gaps, self._v_refs, self._start_s, self._time_limits, self._mus,
-                   self._mu_s, self._mu_values, self._n_breaks,
-                   e._table, e._xy, e.nominal_vehicle.kernel(), e._cost, e._reward,
-                   e._step_params, self._obs, self._terms, self._step_costs, self._ends,
-                   self._rewards)
-        rewards = np.where(active, self._rewards, 0.0)
-        terminated = active & (self._ends > 0) & (self._ends < LAP_COMPLETE)
-        truncated = active & (self._ends >= LAP_COMPLETE)
-        self._terminations[active] = END_REASONS[self._ends[active]]
+        batch_step(self._actions, active, self.world, self.cars, self.params)
+        ends = self.cars.ends
+        rewards = np.where(active, self.cars.rewards, 0.0)
+        terminated = active & (ends > 0) & (ends < LAP_COMPLETE)
+        truncated = active & (ends >= LAP_COMPLETE)
+        self._terminations[active] = END_REASONS[ends[active]]
         done = terminated | truncated
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._autoreset = done
-            return (self._obs.copy(), rewards, terminated, truncated,
+            return (self.cars.observations.copy(), rewards, terminated, truncated,
                     self._infos(np.ones(self.num_envs, bool)))
-        infos = self._infos(active)
+        final = {}
         if done.any():
-            infos["final_obs"] = np.array([self._obs[i].copy() if done[i] else None
+            ended = np.flatnonzero(done)
+            final["final_obs"] = np.array([self.cars.observations[i].copy() if done[i] else None
                                            for i in range(self.num_envs)], dtype=object)
-            infos["_final_obs"] = done.copy()
-            infos["final_info"] = self.sub_infos(infos, np.flatnonzero(done))
-            infos["_final_info"] = done.copy()
-            for i in np.flatnonzero(done):
+            final["_final_obs"] = done.copy()
+            final["final_info"] = [info_of(self.world, self.cars, i, self._terminations[i])
+                                   for i in ended]
+            final["_final_info"] = done.copy()
+            for i in ended:
                 self._reset_env(i, None)
-            reset_infos = self._infos(done)
-            for key in INFO_KEYS:
-                if key == "reward_terms":
-                    for name in REWARD_TERM_NAMES:
-                        infos[key][name][done] = reset_infos[key][name][done]
-                else:
-                    infos[key][done] = reset_infos[key][done]
-        return self._obs.copy(), rewards, terminated, truncated, infos
+        # the ended cars' rows now hold their new episode: its first observation and info
+        return (self.cars.observations.copy(), rewards, terminated, truncated,
+                {**self._infos(active), **final})
 
     # ------------------------------------------------------------------ pieces
     def _reset_env(self, i: int, seed: int | None) -> None:
-        env = self.envs[i]
-        obs, _ = env.reset(seed=seed)
-        k = self._n_obstacles[i]
-        self._states[i] = env._state
-        self._inputs[i] = 0.0
-        self._obstacles_t0[i, :k] = env._start_obstacles
-        self._obstacles[i, :k] = env._obstacles
-        self._gaps[i, :k] = env._gaps
-        self._times[i] = 0.0
-        self._v_refs[i] = env.v_ref
-        self._start_s[i] = env._start_s
-        self._time_limits[i] = env.time_limit
-        self._obs[i] = obs
-        self._terms[i] = 0.0
-        self._step_costs[i] = 0.0
+        """Reset sub-env ``i``: it writes its rows of ``world`` and ``cars`` in place."""
+        self.envs[i].reset(seed=seed)
         self._terminations[i] = None
 
     def _infos(self, mask: np.ndarray) -> dict:
         """The batched info of the current arrays; ``mask`` marks the sub-envs it describes."""
-        k = self._n_obstacles
-        gaps = self._gaps
-        # padding is NaN: as inf it leaves each car's minimum over its own obstacles
-        min_gap = np.where(np.isnan(gaps), np.inf, gaps).min(axis=1, initial=np.inf)
-        info = {
-            "state": self._states.copy(), "obstacles": self._obstacles.copy(),
-            "v_ref": self._v_refs.copy(), "time": self._times.copy(),
-            "progress": self._states[:, IX_S] - self._start_s, "min_clearance": min_gap,
-            "clearances": gaps.copy(), "input": self._inputs.copy(),
-            "stage_cost": self._step_costs.copy(),
-            "termination": self._terminations.copy(),
-            "reward_terms": {name: self._terms[:, j].copy()
-                             for j, name in enumerate(REWARD_TERM_NAMES)},
-            "n_obstacles": k.copy(),
-        }
+        info = {**info_of(self.world, self.cars, slice(None), self._terminations),
+                "n_obstacles": self.world.n_obstacles.copy()}
         for key in list(info):
             info["_" + key] = mask.copy()
         return info
 
     def sub_infos(self, infos: dict, indices: Sequence[int]) -> list[StepInfo]:
         """The single-env ``StepInfo`` of each sub-env in ``indices`` from a batched info."""
-        out = []
-        for i in indices:
-            k = int(infos["n_obstacles"][i])
-            out.append(StepInfo(
-                state=infos["state"][i].copy(), obstacles=infos["obstacles"][i, :k].copy(),
-                v_ref=float(infos["v_ref"][i]), time=float(infos["time"][i]),
-                progress=float(infos["progress"][i]),
-                min_clearance=float(infos["min_clearance"][i]),
-                clearances=infos["clearances"][i, :k].copy(), input=infos["input"][i].copy(),
-                stage_cost=float(infos["stage_cost"][i]),
-                termination=infos["termination"][i],
-                reward_terms={n: float(v[i]) for n, v in infos["reward_terms"].items()}))
-        return out
+        return [info_row(infos, i) for i in indices]
 
     def close_extras(self, **kwargs: Any) -> None:
         """Close the sub-envs."""

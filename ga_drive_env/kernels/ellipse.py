@@ -118,8 +118,10 @@ def _separation_derivatives(psi, d, p1, q1, k1, m1, p2, q2, k2, m2):
 
 
 @njit(cache=True)
-def _refine(psi0, g0, lo, hi, d, p1, q1, k1, m1, p2, q2, k2, m2):
-    """Largest g found by safeguarded Newton on g' in [lo, hi], from the sample psi0 [m]."""
+def _refine(psi0, g0, half_bracket, d, p1, q1, k1, m1, p2, q2, k2, m2):
+    """Largest g found by safeguarded Newton on g' in psi0 +- half_bracket, from the sample psi0 [m]."""
+    lo = psi0 - half_bracket
+    hi = psi0 + half_bracket
     best = g0
     x = psi0
     for _ in range(N_REFINE):
@@ -200,7 +202,7 @@ def ellipse_gap(cx1, cy1, th1, a1, b1, cx2, cy2, th2, a2, b2):
         best = max(best, g_mid)
         if g_mid > g_left and g_mid >= g_right:
             psi = k * step
-            g_ref = _refine(psi, g_mid, psi - step, psi + step, d, p1, q1, k1, m1, p2, q2, k2, m2)
+            g_ref = _refine(psi, g_mid, step, d, p1, q1, k1, m1, p2, q2, k2, m2)
             best = max(best, g_ref)
         g_left = g_mid
         g_mid = g_right

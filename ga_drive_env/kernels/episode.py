@@ -1,30 +1,43 @@
-"""One env step as one kernel, for one car (``UrbanLapEnv``) or N cars (the batched env).
+"""One env step as one kernel, over the env's state as named arrays (docs/design.md §5.9).
 
-:func:`env_step` is the whole step after the action check: action to input rates, the plant's
-control period (:func:`ga_drive_env.kernels.step.control_step`), the end of the episode, the
-observation and the reward. The single env calls it for its car; :func:`batch_step` calls the
-same function for every car of a batch, in parallel, so a sub-env of the batch is the single
-env bit for bit.
+The env's state is three NamedTuples that kernels take whole:
 
-End codes returned by :func:`env_step` (``END_NAMES``): 0 running; 1-3 the terminations of
+* :class:`World`: what is on the road of each car (batch size N first): its obstacles, its
+  ego-obstacle gaps and its road friction; every car of a batch drives its own scenario.
+* :class:`Cars`: per-car arrays (batch size N first): states, inputs, scratch, clocks, the
+  episode settings, and the step's outputs (observation, reward terms, cost, end, reward).
+* :class:`EnvParams`: what every car shares: the road (track and centreline tables), the
+  nominal vehicle, the cost and reward parameters and :class:`StepParams`.
+
+:func:`env_step` is the whole step of car ``i`` after the action check: action to input rates,
+the plant's control period (:func:`ga_drive_env.kernels.step.control_step`), the end of the
+episode, the observation and the reward. The single env is these arrays with one car and calls
+:func:`env_step` for car 0; :func:`batch_step` calls it for every car of a batch, in parallel,
+so a car of the batch is the single env bit for bit.
+
+End codes written by :func:`env_step` (``END_NAMES``): 0 running; 1-3 the terminations of
 ``control_step`` (collision, off road, loss of control); 4 lap complete and 5 time limit,
 which truncate.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from ga_drive_env.kernels.action import input_rates
-from ga_drive_env.kernels.chs import width_offsets
+from ga_drive_env.kernels.chs import TrackTable, width_offsets
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.kernels.observation import build_observation
-from ga_drive_env.kernels.reward import reward_terms_at
-from ga_drive_env.kernels.step import RUNNING, control_step
-from ga_drive_env.kernels.vehicle import with_friction
-from ga_drive_env.state import IX_DELTA, IX_S, IX_TAU
+from ga_drive_env.kernels.reward import NR, RewardKernelParams, reward_terms_at
+from ga_drive_env.kernels.step import RUNNING, WORK_ROWS, control_step
+from ga_drive_env.state import IX_DELTA, IX_S, IX_TAU, NU, NX
+from ga_drive_env.kernels.vehicle import VehicleKernelParams
+
+if TYPE_CHECKING:  # the shell's type, not imported at run time: kernels import kernels only
+    from ga_drive_env.cost import CostKernelParams
 
 LAP_COMPLETE, TIME_LIMIT = 4, 5
 END_NAMES = (None, "collision", "off_road", "loss_of_control", "lap_complete", "time_limit")
@@ -34,7 +47,7 @@ TIME_EPS = 1e-9
 
 
 class StepParams(NamedTuple):
-    """What every car of an env shares, for kernels.
+    """The step's settings every car of an env shares, for kernels.
 
     Attributes:
         mode: action mode code (``MODE_RATE`` or ``MODE_ABSOLUTE``).
@@ -65,77 +78,187 @@ class StepParams(NamedTuple):
     obstacle_range: float
 
 
+class EnvParams(NamedTuple):
+    """What every car of an env shares: the road and the constant parameters.
+
+    Attributes:
+        track: track table.
+        xy: (n, 2) world centreline sampled like ``track`` [m].
+        vehicle: the nominal vehicle (each car's road friction replaces its ``mu``).
+        cost: GA-MPC's weights of the paper's stage cost (``info["stage_cost"]``).
+        reward: :class:`ga_drive_env.kernels.reward.RewardKernelParams`.
+        step: :class:`StepParams`.
+    """
+
+    track: TrackTable
+    xy: np.ndarray
+    vehicle: VehicleKernelParams
+    cost: CostKernelParams
+    reward: RewardKernelParams
+    step: StepParams
+
+
+class World(NamedTuple):
+    """What is on each car's road, batch size N first.
+
+    Car i has the first ``n_obstacles[i]`` obstacle rows (the batched env pads the rest with
+    NaN) and the first ``n_breaks[i]`` friction breakpoints.
+
+    Attributes:
+        obstacles_t0: (N, K, NO) each car's obstacles at t = 0 of its episode.
+        obstacles: (N, K, NO) the obstacles now.
+        gaps: (N, K) accurate ego-obstacle gaps now [m].
+        n_obstacles: (N,) int64 obstacles of each car [-].
+        mu_base: (N,) road friction away from the patches [-].
+        mu_s: (N, B) friction breakpoints along the road [m] (see ``kernels/friction.py``).
+        mu_values: (N, B) friction at the breakpoints [-].
+        n_breaks: (N,) int64 breakpoints of each car (0: uniform friction) [-].
+    """
+
+    obstacles_t0: np.ndarray
+    obstacles: np.ndarray
+    gaps: np.ndarray
+    n_obstacles: np.ndarray
+    mu_base: np.ndarray
+    mu_s: np.ndarray
+    mu_values: np.ndarray
+    n_breaks: np.ndarray
+
+
+class Cars(NamedTuple):
+    """Per-car arrays, batch size N first.
+
+    Attributes:
+        states: (N, NX) plant states, SI.
+        inputs: (N, NU) input rates of the last step [rad/s, N m/s].
+        works: (N, WORK_ROWS, NX) scratch of ``control_step``.
+        times: (N,) time since the episode's reset [s].
+        v_refs: (N,) reference speeds [m/s].
+        start_s: (N,) abscissa where each episode started [m].
+        time_limits: (N,) truncation times [s].
+        observations: (N, observation size) float32 observations.
+        terms: (N, NR) reward terms of the last step.
+        step_costs: (N,) the paper's stage cost of the last step times the period [-].
+        ends: (N,) int64 end codes of the last step (``END_NAMES``).
+        rewards: (N,) rewards of the last step [-].
+    """
+
+    states: np.ndarray
+    inputs: np.ndarray
+    works: np.ndarray
+    times: np.ndarray
+    v_refs: np.ndarray
+    start_s: np.ndarray
+    time_limits: np.ndarray
+    observations: np.ndarray
+    terms: np.ndarray
+    step_costs: np.ndarray
+    ends: np.ndarray
+    rewards: np.ndarray
+
+
+def make_world(n_cars: int, n_obstacles: int, n_breaks: int) -> World:
+    """A :class:`World` of ``n_cars`` with room for ``n_obstacles`` and ``n_breaks`` each.
+
+    Obstacles and gaps start as NaN (the padding of cars with fewer); the counts as zero.
+    """
+    return World(obstacles_t0=np.full((n_cars, n_obstacles, NO), np.nan),
+                 obstacles=np.full((n_cars, n_obstacles, NO), np.nan),
+                 gaps=np.full((n_cars, n_obstacles), np.nan),
+                 n_obstacles=np.zeros(n_cars, np.int64), mu_base=np.zeros(n_cars),
+                 mu_s=np.zeros((n_cars, n_breaks)), mu_values=np.zeros((n_cars, n_breaks)),
+                 n_breaks=np.zeros(n_cars, np.int64))
+
+
+def make_cars(n_cars: int, observation_size: int) -> Cars:
+    """:class:`Cars` of ``n_cars``, zeroed."""
+    return Cars(states=np.zeros((n_cars, NX)), inputs=np.zeros((n_cars, NU)),
+                works=np.zeros((n_cars, WORK_ROWS, NX)), times=np.zeros(n_cars),
+                v_refs=np.zeros(n_cars), start_s=np.zeros(n_cars),
+                time_limits=np.zeros(n_cars),
+                observations=np.zeros((n_cars, observation_size), np.float32),
+                terms=np.zeros((n_cars, NR)), step_costs=np.zeros(n_cars),
+                ends=np.zeros(n_cars, np.int64), rewards=np.zeros(n_cars))
+
+
+def car_rows(world: World, cars: Cars, i: int) -> tuple[World, Cars]:
+    """Car ``i`` as a one-car world and cars: views, so writing them writes the batch."""
+    one = slice(i, i + 1)
+    return World(*(value[one] for value in world)), Cars(*(value[one] for value in cars))
+
+
 @njit(cache=True)
-def env_step(a0, a1, x, u, work, obstacles_t0, time, obstacles, gaps, v_ref, start_s,
-             time_limit, track, xy, p, mu_s, mu_values, cost, reward, sp, obs, terms):
-    """One control period of one car; returns ``(stage cost * period, end code, reward)``.
+def env_step(i, a0, a1, world, cars, params):
+    """One control period of car ``i``: writes its step outputs into ``cars``.
+
+    Advances ``cars.times[i]`` by the period, writes the applied input rates, the state, the
+    obstacles and gaps of ``world``, then ``observations[i]``, ``terms[i]``, ``step_costs[i]``
+    (stage cost times period), ``ends[i]`` (end code) and ``rewards[i]``.
 
     Args:
+        i: the car [-].
         a0: steering component of the normalised action [-].
         a1: torque component of the normalised action [-].
-        x: (NX,) plant state, advanced in place.
-        u: (NU,) written with the applied input rates [rad/s, N m/s].
-        work: (6, NX) scratch of ``control_step``.
-        obstacles_t0: (K, NO) the episode's obstacles at t = 0.
-        time: time at the end of this period [s].
-        obstacles: (K, NO) written with the obstacles at ``time``.
-        gaps: (K,) written with the accurate gaps [m].
-        v_ref: reference speed [m/s].
-        start_s: abscissa where the episode started [m].
-        time_limit: truncation time [s].
-        track: track table.
-        xy: (n, 2) world centreline table.
-        p: plant vehicle kernel parameters (true friction away from patches).
-        mu_s: (B,) friction breakpoints along the road [m] (empty: uniform friction).
-        mu_values: (B,) friction at the breakpoints [-].
-        cost: cost kernel parameters (GA-MPC's weights) of the paper's stage cost.
-        reward: :class:`ga_drive_env.kernels.reward.RewardKernelParams`.
-        sp: :class:`StepParams`.
-        obs: (observation size,) float32, written with the observation.
-        terms: (NR,) written with the reward terms.
+        world: :class:`World`.
+        cars: :class:`Cars`.
+        params: :class:`EnvParams`.
     """
-    input_rates(a0, a1, sp.mode, x[IX_DELTA], x[IX_TAU], sp.period, p, u)
+    sp = params.step
+    x = cars.states[i]
+    u = cars.inputs[i]
+    cars.times[i] += sp.period
+    input_rates(a0, a1, sp.mode, x[IX_DELTA], x[IX_TAU], sp.period, params.vehicle, u)
     s_before = x[IX_S]
-    step_cost, end = control_step(x, u, sp.plant_dt, sp.n_sub, track, p, work, obstacles_t0,
-                                  time, obstacles, xy, sp.ego_a, sp.ego_b, gaps, cost, v_ref,
-                                  sp.period, sp.half_width, mu_s, mu_values)
+    step_cost, end = control_step(i, world, cars, params)
     if end == RUNNING:
-        if x[IX_S] - start_s >= sp.lap_distance:
+        if x[IX_S] - cars.start_s[i] >= sp.lap_distance:
             end = LAP_COMPLETE
-        elif time >= time_limit - TIME_EPS:
+        elif cars.times[i] >= cars.time_limits[i] - TIME_EPS:
             end = TIME_LIMIT
-    build_observation(x, v_ref, obstacles, track, p, sp.half_width, sp.preview_spacing,
-                      sp.n_preview, sp.n_obstacles_observed, sp.obstacle_range, obs)
+    k = world.n_obstacles[i]
+    gaps = world.gaps[i, :k]
+    build_observation(x, cars.v_refs[i], world.obstacles[i, :k], params.track, params.vehicle,
+                      sp.half_width, sp.preview_spacing, sp.n_preview,
+                      sp.n_obstacles_observed, sp.obstacle_range, cars.observations[i])
     min_gap = np.inf
     for j in range(gaps.shape[0]):
         min_gap = min(min_gap, gaps[j])
-    dw_left, dw_right = width_offsets(track, x[IX_S])
-    total = reward_terms_at(reward, x[IX_S] - s_before, x, u, v_ref, sp.period, min_gap,
-                            step_cost, RUNNING < end < LAP_COMPLETE, terms, dw_left, dw_right)
-    return step_cost, end, total
+    dw_left, dw_right = width_offsets(params.track, x[IX_S])
+    cars.rewards[i] = reward_terms_at(
+        params.reward, x[IX_S] - s_before, x, u, cars.v_refs[i], sp.period, min_gap,
+        step_cost, RUNNING < end < LAP_COMPLETE, cars.terms[i], dw_left, dw_right)
+    cars.step_costs[i] = step_cost
+    cars.ends[i] = end
 
 
-@njit(cache=True, parallel=True)
-def batch_step(actions, active, states, inputs, works, obstacles_t0, n_obstacles, times,
-               obstacles, gaps, v_refs, start_s, time_limits, mus, mu_s, mu_values, n_breaks,
-               track, xy, p, cost, reward, sp, obs, terms, step_costs, ends, rewards):
+@njit(cache=True)
+def batch_step(actions, active, world, cars, params):
     """:func:`env_step` for every active car of a batch, cars in parallel.
 
-    Per-car arrays have the batch size N first; obstacle arrays are padded to the largest K
-    and car i uses its first ``n_obstacles[i]`` rows. ``times`` advance by one period for the
-    active cars; inactive cars are left untouched. ``p`` is the nominal vehicle, each car
-    driving on its own friction ``mus[i]`` with its own patches (the first ``n_breaks[i]``
-    entries of ``mu_s[i]``, ``mu_values[i]``). Outputs: ``obs``, ``terms``, ``step_costs``,
-    ``ends`` and ``rewards`` (see :func:`env_step`).
+    Args:
+        actions: (N, 2) normalised actions [-].
+        active: (N,) bool; inactive cars are left untouched.
+        world: :class:`World`.
+        cars: :class:`Cars`.
+        params: :class:`EnvParams`.
     """
+    _step_cars(actions, active, world, cars, params.track, params.xy, params.vehicle,
+               params.cost, params.reward, params.step)
+
+
+# numba 0.6x's parallel loops cannot take a NamedTuple that holds NamedTuples ("scalar type
+# ... given for non scalar argument"), nor build one in the loop body: the loop gets the
+# parts of EnvParams and a called kernel puts them back together.
+@njit(cache=True, parallel=True)
+def _step_cars(actions, active, world, cars, track, xy, vehicle, cost, reward, step):
+    """The parallel loop of :func:`batch_step` over ``EnvParams``' parts."""
     for i in prange(actions.shape[0]):
-        if not active[i]:
-            continue
-        k = n_obstacles[i]
-        b = n_breaks[i]
-        times[i] += sp.period
-        step_costs[i], ends[i], rewards[i] = env_step(
-            actions[i, 0], actions[i, 1], states[i], inputs[i], works[i], obstacles_t0[i, :k],
-            times[i], obstacles[i, :k], gaps[i, :k], v_refs[i], start_s[i], time_limits[i],
-            track, xy, with_friction(p, mus[i]), mu_s[i, :b], mu_values[i, :b], cost, reward,
-            sp, obs[i], terms[i])
+        if active[i]:
+            _step_car(i, actions[i], world, cars, track, xy, vehicle, cost, reward, step)
+
+
+@njit(cache=True)
+def _step_car(i, action, world, cars, track, xy, vehicle, cost, reward, step):
+    """:func:`env_step` of car ``i`` under ``action`` (2,) from ``EnvParams``' parts."""
+    env_step(i, action[0], action[1], world, cars,
+             EnvParams(track, xy, vehicle, cost, reward, step))

@@ -1,4 +1,8 @@
-"""Plant friction along the road: piecewise linear in s through breakpoints, for kernels."""
+"""Plant friction along the road: piecewise linear in s through breakpoints, for kernels.
+
+:func:`road_friction` is the env's one reading of a car's road friction (the plant step
+calls it); :func:`ga_drive_env.friction.write_friction` is the one writing.
+"""
 
 from __future__ import annotations
 
@@ -30,3 +34,13 @@ def friction_at(base, s_breaks, mu_breaks, length, s):
     span = s_breaks[i + 1] - s_breaks[i]
     f = (r - s_breaks[i]) / span if span > 0.0 else 1.0
     return mu_breaks[i] + f * (mu_breaks[i + 1] - mu_breaks[i])
+
+
+@njit(cache=True)
+def road_friction(world, i, length, s):
+    """Road friction [-] of car ``i`` of a ``kernels.episode.World`` at ``s`` [m] (any lap).
+
+    ``length`` is the lap length [m].
+    """
+    b = world.n_breaks[i]
+    return friction_at(world.mu_base[i], world.mu_s[i, :b], world.mu_values[i, :b], length, s)

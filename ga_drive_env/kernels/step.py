@@ -17,19 +17,20 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ga_drive_env.kernels.chs import heading_curvature, width_offsets, wrap_angle
 from ga_drive_env.kernels.clearance import ego_clearances
 from ga_drive_env.kernels.cost import road_stage_cost
-from ga_drive_env.kernels.friction import friction_at
+from ga_drive_env.kernels.friction import road_friction
 from ga_drive_env.kernels.obstacles import propagate
 from ga_drive_env.kernels.vehicle import integrate, with_friction
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y, NX
 
 RUNNING, COLLISION, OFF_ROAD, LOSS_OF_CONTROL = 0, 1, 2, 3
 STATUS_NAMES = (None, "collision", "off_road", "loss_of_control")
+WORK_ROWS = 6
+"""Rows of one car's scratch in :func:`control_step`: five for the RK4, one previous state."""
 
 MAX_HEADING_ERROR = 0.5 * math.pi
 """Loss of control: heading error to the road beyond 90 degrees [rad]."""
@@ -63,50 +64,41 @@ def status_of(x, gaps, track, half_width):
 
 
 @njit(cache=True)
-def control_step(x, u, plant_dt, n_sub, track, p, work, obstacles_t0, time, obstacles, xy,
-                 ego_a, ego_b, gaps, cost, v_ref, period, half_width, mu_s, mu_values):
-    """Advance the world by one control period; returns (stage cost * period, status).
+def control_step(i, world, cars, params):
+    """Advance car ``i``'s world by one control period; returns (stage cost * period, status).
+
+    The plant state ``cars.states[i]`` advances under the input rates ``cars.inputs[i]``
+    (and is restored if it goes non-finite; ``cars.works[i]`` row 5 keeps the previous
+    state), on the road friction where each plant step starts; the obstacles move to
+    ``cars.times[i]`` (the time at the end of the period) and the gaps are measured.
 
     Args:
-        x: (NX,) plant state, advanced in place (restored if the plant goes non-finite).
-        u: (NU,) input rates held over the period [rad/s, N m/s].
-        plant_dt: plant RK4 step [s].
-        n_sub: plant steps per period.
-        track: track table.
-        p: plant vehicle kernel parameters; their friction is the road's away from patches.
-        work: (6, NX) scratch; row 5 keeps the previous state.
-        obstacles_t0: (K, 7) obstacles at t = 0.
-        time: time at the end of the period [s].
-        obstacles: (K, 7) written with the obstacles at ``time``.
-        xy: (n, 2) world centreline table.
-        ego_a: ego semi-axis along its heading [m].
-        ego_b: ego semi-axis across [m].
-        gaps: (K,) written with the accurate gaps [m].
-        cost: cost kernel parameters (GA-MPC's weights).
-        v_ref: reference speed [m/s].
-        period: control period [s].
-        half_width: half the road width [m].
-        mu_s: (B,) friction breakpoints along the road [m] (empty: ``p.mu`` everywhere).
-        mu_values: (B,) friction at each breakpoint [-] (see ``kernels/friction.py``).
+        i: the car [-].
+        world: :class:`ga_drive_env.kernels.episode.World`.
+        cars: :class:`ga_drive_env.kernels.episode.Cars`.
+        params: :class:`ga_drive_env.kernels.episode.EnvParams`.
     """
+    sp = params.step
+    track = params.track
+    x = cars.states[i]
+    u = cars.inputs[i]
+    work = cars.works[i]
+    k = world.n_obstacles[i]
+    obstacles = world.obstacles[i, :k]
+    gaps = world.gaps[i, :k]
     previous = work[5]
     previous[:] = x
-    for _ in range(n_sub):  # friction where each plant step starts (uniform: p itself)
-        mu = friction_at(p.mu, mu_s, mu_values, track.length, x[IX_S])
-        integrate(x, u, plant_dt, 1, track, with_friction(p, mu), x, work[:5])
+    for _ in range(sp.n_sub):
+        p = with_friction(params.vehicle, road_friction(world, i, track.length, x[IX_S]))
+        integrate(x, u, sp.plant_dt, 1, track, p, x, work[:5])
     finite = True
-    for i in range(NX):
-        if not math.isfinite(x[i]):
+    for j in range(NX):
+        if not math.isfinite(x[j]):
             finite = False
     if not finite:
         x[:] = previous
-    propagate(obstacles_t0, time, track.length, obstacles)
-    ego_clearances(x, obstacles, xy, track, ego_a, ego_b, gaps)
-    step_cost = road_stage_cost(x, u, v_ref, gaps, track, cost, period)
-    status = status_of(x, gaps, track, half_width) if finite else LOSS_OF_CONTROL
+    propagate(world.obstacles_t0[i, :k], cars.times[i], track.length, obstacles)
+    ego_clearances(x, obstacles, params.xy, track, sp.ego_a, sp.ego_b, gaps)
+    step_cost = road_stage_cost(x, u, cars.v_refs[i], gaps, track, params.cost, sp.period)
+    status = status_of(x, gaps, track, sp.half_width) if finite else LOSS_OF_CONTROL
     return step_cost, status
-
-
-def make_work() -> np.ndarray:
-    """Scratch for :func:`control_step`."""
-    return np.empty((6, NX))

@@ -84,7 +84,7 @@ def with_friction(p, mu):
 
 
 @njit(cache=True, inline="always")
-def body_rates(y, vx, vy, omega, tau, s_e, c_e, s_d, c_d, kappa, f_fc, f_rc, p):
+def body_rates(y, vx, vy, omega, tau, s_e, c_e, s_d, c_d, kappa, tyre_forces, p):
     """eq:GA_model without the actuators: the rates of s, y, psi, V_x, V_y, omega.
 
     The plant and the planners share this function and :func:`actuator_rates` (one model);
@@ -103,13 +103,14 @@ def body_rates(y, vx, vy, omega, tau, s_e, c_e, s_d, c_d, kappa, f_fc, f_rc, p):
         s_d: sin(delta) [-].
         c_d: cos(delta) [-].
         kappa: road curvature at ``s`` [1/m].
-        f_fc: lateral force of one front tyre (eq:GA_model3) [N].
-        f_rc: lateral force of one rear tyre [N].
+        tyre_forces: ``(f_fc, f_rc)``, the lateral force of one front and of one rear tyre
+            (eq:GA_model3) [N].
         p: :class:`ga_drive_env.vehicle.VehicleKernelParams`.
 
     Returns:
         ``(s', y', psi', V_x', V_y', omega')`` [SI].
     """
+    f_fc, f_rc = tyre_forces
     # cos(theta_c) (V_x cos psi - V_y sin psi) + sin(theta_c) (...) = V_x cos(e) - V_y sin(e)
     s_dot = (vx * c_e - vy * s_e) / max(1.0 - kappa * y, MIN_FRAME_SCALE)
     y_dot = vx * s_e + vy * c_e
@@ -150,7 +151,7 @@ def derivatives(x, u, theta_c, kappa, p, out):
     alpha_f, alpha_r = slip_angles(vx, x[IX_VY], x[IX_OMEGA], delta, p)
     r = body_rates(x[IX_Y], vx, x[IX_VY], x[IX_OMEGA], x[IX_TAU], math.sin(e_psi),
                    math.cos(e_psi), math.sin(delta), math.cos(delta), kappa,
-                   lateral_force(alpha_f, p), lateral_force(alpha_r, p), p)
+                   (lateral_force(alpha_f, p), lateral_force(alpha_r, p)), p)
     out[IX_S], out[IX_Y], out[IX_PSI], out[IX_VX], out[IX_VY], out[IX_OMEGA] = r
     out[IX_DELTA], out[IX_TAU] = actuator_rates(delta, x[IX_TAU], u[IU_DDELTA], u[IU_DTAU], p)
 

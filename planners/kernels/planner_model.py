@@ -237,7 +237,7 @@ def _rk4_stage(work, a, w, keep, track, p, table):
          work[R_K + IX_VY, j], work[R_K + IX_OMEGA, j]) = body_rates(
             work[R_STAGE + IX_Y, j], work[R_STAGE + IX_VX, j], work[R_STAGE + IX_VY, j],
             work[R_STAGE + IX_OMEGA, j], work[R_STAGE + IX_TAU, j], s_e, c_e, s_d, c_d,
-            work[R_KAPPA, j], d * work[R_FORCE_F, j], d * work[R_FORCE_R, j], p)
+            work[R_KAPPA, j], (d * work[R_FORCE_F, j], d * work[R_FORCE_R, j]), p)
     for j in range(n):
         work[R_K + IX_DELTA, j], work[R_K + IX_TAU, j] = actuator_rates(
             work[R_STAGE + IX_DELTA, j], work[R_STAGE + IX_TAU, j], work[R_U1, j],
