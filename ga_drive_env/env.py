@@ -299,7 +299,8 @@ class UrbanLapEnv(gym.Env):
         if self._renderer is None:
             self._renderer = Renderer(self.track, human=self.render_mode == "human")
         frame = self._renderer.draw(
-            state=self.cars.states[0], obstacles=self.world.obstacles[0, :self.world.n_obstacles[0]],
+            state=self.cars.states[0],
+            obstacles=self.world.obstacles[0, :self.world.n_obstacles[0]],
             vehicle=self.nominal_vehicle, trail=self._trail, plan=self._plan_overlay,
             time=float(self.cars.times[0]), v_ref=self.v_ref)
         return frame if self.render_mode == "rgb_array" else None

@@ -119,7 +119,10 @@ def _separation_derivatives(psi, d, p1, q1, k1, m1, p2, q2, k2, m2):
 
 @njit(cache=True)
 def _refine(psi0, g0, half_bracket, d, p1, q1, k1, m1, p2, q2, k2, m2):
-    """Largest g found by safeguarded Newton on g' in psi0 +- half_bracket, from the sample psi0 [m]."""
+    """Largest g [m] found by safeguarded Newton on g' in psi0 +- half_bracket [rad].
+
+    Starts from the scan's sample psi0 [rad], whose separation is g0 [m].
+    """
     lo = psi0 - half_bracket
     hi = psi0 + half_bracket
     best = g0

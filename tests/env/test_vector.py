@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
 import ga_drive_env  # noqa: F401  (registers the env)
+from ga_drive_env import vector
 from ga_drive_env.vector import UrbanLapVectorEnv
 
 ENV_ID = "GaDrive/UrbanLap-v0"
@@ -104,3 +108,24 @@ def test_spaces_and_checks():
 def test_bad_batches_are_refused_naming_the_field(kwargs, message):
     with pytest.raises(ValueError, match=message):
         UrbanLapVectorEnv(**kwargs)
+
+
+def test_sub_envs_write_the_batch_in_place_and_the_batch_reads_no_private_attribute():
+    venv = make_vec()
+    for i, env in enumerate(venv.envs):
+        for batch, own in ((venv.world, env.world), (venv.cars, env.cars)):
+            for name, array in batch._asdict().items():
+                assert np.shares_memory(array[i:i + 1], getattr(own, name)), name
+    venv.reset(seed=4)
+    for i, car in enumerate(CARS):  # a sub-env's reset lands in the batch's rows
+        obs, _ = venv.envs[i].reset(seed=100 + i)
+        single_obs, single_info = gym.make(ENV_ID, time_limit=SHORT, **car).reset(seed=100 + i)
+        assert np.array_equal(venv.cars.observations[i], single_obs)
+        assert np.array_equal(venv.cars.states[i], single_info["state"])
+        k = venv.world.n_obstacles[i]
+        assert np.array_equal(venv.world.obstacles[i, :k], single_info["obstacles"])
+    tree = ast.parse(Path(vector.__file__).read_text())
+    private = [node.attr for node in ast.walk(tree)
+               if isinstance(node, ast.Attribute) and node.attr.startswith("_")
+               and not (isinstance(node.value, ast.Name) and node.value.id == "self")]
+    assert private == []

@@ -57,21 +57,22 @@ def test_wet_patch_scenario_has_its_profile_and_a_number_sets_the_dry_friction()
     assert spec.friction is not None and spec.friction.base == 0.7
     assert [p.mu for p in spec.friction.patches] == [0.3, 0.3]
     env = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch").unwrapped
-    assert env._mu_s.size == 8 and env.mu == 0.7
+    assert env.world.n_breaks[0] == 8 and env.world.mu_base[0] == env.mu == 0.7
     same = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch", mu=0.7).unwrapped
-    np.testing.assert_array_equal(same._mu_values, env._mu_values)  # as the evaluation passes it
+    # as the evaluation passes it
+    np.testing.assert_array_equal(same.world.mu_values, env.world.mu_values)
     drier = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch", mu=0.9).unwrapped
     assert drier.mu == 0.9 and drier.friction.patches == spec.friction.patches
     uniform = gym.make("GaDrive/UrbanLap-v0", scenario="wet_patch",
                        mu=FrictionProfile(base=0.5)).unwrapped
-    assert uniform._mu_s.size == 0 and uniform.mu == 0.5
+    assert uniform.world.n_breaks[0] == 0 and uniform.world.mu_base[0] == uniform.mu == 0.5
 
 
 def _drive(env, steps):
     env.reset(seed=0)
     for _ in range(steps):
         obs, *_ = env.step(np.array([1.0, 0.3], np.float32))
-    return env.unwrapped._state.copy()
+    return env.unwrapped.cars.states[0].copy()
 
 
 def test_the_plant_slides_more_on_the_patch_and_not_before_it():
@@ -144,3 +145,18 @@ def test_an_episode_s_plant_friction_is_the_env_s():
     wet, drier, own, uniform = (spec.plant_friction().at([100.0, 217.0]) for spec in cases)
     assert list(wet) == [0.7, 0.3] and list(drier) == [0.9, 0.3]
     assert list(own) == [0.4, 0.3] and list(uniform) == [0.3, 0.3]
+
+
+def test_road_friction_reads_each_cars_own_profile_from_the_world():
+    from ga_drive_env.friction import write_friction
+    from ga_drive_env.kernels.episode import make_world
+    from ga_drive_env.kernels.friction import road_friction
+
+    world = make_world(2, 0, 8)
+    write_friction(FrictionProfile(base=0.6), world, 0)
+    write_friction(WET, world, 1)
+    s_b, mu_b = WET.breakpoints()
+    for s in (10.0, 0.5 * (s_b[1] + s_b[2]), 0.5 * (s_b[0] + s_b[1]), 449.0):
+        assert road_friction(world, 0, 450.0, s) == 0.6
+        assert road_friction(world, 1, 450.0, s) == friction_at(WET.base, s_b, mu_b, 450.0, s)
+    assert road_friction(world, 1, 450.0, 0.5 * (s_b[1] + s_b[2]) + 450.0) == WET.patches[0].mu

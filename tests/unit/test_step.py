@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ga_drive_env.cost import CostWeights, cost_params
+from ga_drive_env.kernels.episode import EnvParams, StepParams, make_cars, make_world
 from ga_drive_env.kernels.step import (
     COLLISION,
     LOSS_OF_CONTROL,
@@ -16,10 +17,10 @@ from ga_drive_env.kernels.step import (
     RUNNING,
     SIDESLIP_MIN_SPEED,
     control_step,
-    make_work,
     status_of,
 )
 from ga_drive_env.state import IX_PSI, IX_VX, IX_VY, IX_Y, NX
+from ga_drive_env.reward import RewardWeights
 from ga_drive_env.vehicle import VehicleParams
 
 HALF_WIDTH = 2.75
@@ -75,17 +76,43 @@ def test_non_finite_plant_is_loss_of_control_and_keeps_the_last_state(road):
     n = road.theta.shape[0]
     xy = np.column_stack((np.linspace(0.0, road.length, n), np.zeros(n)))
     cost = cost_params(CostWeights(), vehicle, (-1.75, 1.75))
-    x = state()
+    a, b = vehicle.semi_axes
+    step = StepParams(mode=0, plant_dt=0.01, n_sub=5, period=0.05, half_width=HALF_WIDTH,
+                      lap_distance=1e9, ego_a=a, ego_b=b, preview_spacing=1.0, n_preview=0,
+                      n_obstacles_observed=0, obstacle_range=1.0)
+    params = EnvParams(road, xy, vehicle.kernel(), cost, RewardWeights().kernel(
+        "shaped", (-1.75, 1.75), vehicle.ddelta_max, vehicle.dtau_max), step)
+    world = make_world(1, 0, 0)
+    world.mu_base[0] = vehicle.mu
+    cars = make_cars(1, 10)
+    cars.v_refs[0] = 8.0
+    cars.times[0] = 0.05
+    x = cars.states[0]
+    x[:] = state()
     before = x.copy()
-    no_obstacles = np.zeros((0, 7))
     for u, expected in ((np.array([0.0, 0.0]), RUNNING), (np.array([math.nan, 0.0]),
                                                           LOSS_OF_CONTROL)):
         start = x.copy()
-        _, status = control_step(x, u, 0.01, 5, road, vehicle.kernel(), make_work(),
-                                 no_obstacles, 0.05, no_obstacles.copy(), xy,
-                                 *vehicle.semi_axes, np.zeros(0), cost, 8.0, 0.05, HALF_WIDTH,
-                                 np.zeros(0), np.zeros(0))
+        cars.inputs[0] = u
+        _, status = control_step(0, world, cars, params)
         assert status == expected
         assert np.isfinite(x).all()
     np.testing.assert_array_equal(x, start)  # the NaN period was undone
     assert x[0] > before[0]  # the finite period moved the car
+
+
+def test_no_env_kernel_takes_more_than_twelve_parameters():
+    """The env's state travels as named structures, not as argument chains."""
+    import ast
+    from pathlib import Path
+
+    import ga_drive_env.kernels
+
+    wide = []
+    for path in sorted(Path(ga_drive_env.kernels.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef) and any(
+                    "njit" in ast.unparse(d) for d in node.decorator_list):
+                if len(node.args.args) > 12:
+                    wide.append(f"{path.name}::{node.name}")
+    assert wide == []
