@@ -77,7 +77,3 @@ class RewardWeights:
             float(self.paper_progress), float(self.paper_cost_scale), float(bounds[0]),
             float(bounds[1]), float(ddelta_max), float(dtau_max))
 
-
-def terms_dict(terms) -> dict[str, float]:
-    """The (NR,) term array as the named dict of ``info["reward_terms"]``."""
-    return {name: float(terms[i]) for i, name in enumerate(REWARD_TERM_NAMES)}
