@@ -60,7 +60,7 @@ class CostKernelParams(NamedTuple):
 
 @dataclass(frozen=True)
 class CostWeights:
-    """Weights W, S, P of eq:GA_cost2..eq:GA_cost5 and the horizon step they pair with.
+    """Weights W, S, P of eq:GA_cost2..eq:GA_cost5 (the horizon step is the planner's).
 
     The paper publishes no weights. These were tuned once, in closed loop with GA-MPC on the
     urban lap, and are used unchanged for every scenario, as the paper does. The exponential
@@ -104,27 +104,26 @@ class CostWeights:
     """Numerator of the obstacle penalty p_obs / (Z_obs + eps_obs) [m/s] (eq:GA_cost5)."""
     eps_obs: float = 0.05
     """Regulariser of the obstacle penalty at zero gap [m] (eq:GA_cost5)."""
-    dt: float = 0.12
-    """Horizon step dt of the sums in eq:GA_cost1 and eq:GA_cost6 [s]."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"CostWeights.{f.name} must be a finite number, got {value!r}")
-            if f.name in ("eps_obs", "dt") and value <= 0:
+            if f.name == "eps_obs" and value <= 0:
                 raise ValueError(f"CostWeights.{f.name} must be > 0, got {value}")
             if value < 0:
                 raise ValueError(f"CostWeights.{f.name} must be >= 0, got {value}")
 
-    def kernel(self, vehicle: VehicleParams, track_bounds: tuple[float, float]) -> CostKernelParams:
+    def kernel(self, vehicle: VehicleParams, track_bounds: tuple[float, float],
+               dt: float = math.nan) -> CostKernelParams:
         """The weights and their bounds as a kernel NamedTuple (cached), :func:`cost_params`."""
-        return cost_params(self, vehicle, track_bounds)
+        return cost_params(self, vehicle, track_bounds, dt)
 
 
 @lru_cache(maxsize=64)
 def cost_params(weights: CostWeights, vehicle: VehicleParams,
-                track_bounds: tuple[float, float]) -> CostKernelParams:
+                track_bounds: tuple[float, float], dt: float = math.nan) -> CostKernelParams:
     """Join weights and bounds into the NamedTuple the cost kernels take (built once per key).
 
     Args:
@@ -132,23 +131,29 @@ def cost_params(weights: CostWeights, vehicle: VehicleParams,
         vehicle: nominal vehicle; gives the delta, tau and input-rate bounds (eq:GA_const1) and
             the ego ellipse's semi-axes.
         track_bounds: ``(b_yl, b_yh)`` lateral bounds of the CoG [m], ``b_yl < b_yh``.
+        dt: horizon step of the sums in eq:GA_cost1 and eq:GA_cost6 [s], the planner's
+            (:class:`planners.horizon.HorizonConfig`'s ``dt``, its one home). NaN for users
+            that score single steps with their own period (the env): a whole trajectory
+            scored without a horizon is then NaN, not a number at a made-up step.
 
     Returns:
         The kernel parameters.
 
     Raises:
-        ValueError: if the bounds are not finite or inverted.
+        ValueError: if the bounds are not finite or inverted, or ``dt`` is neither > 0 nor NaN.
     """
     b_yl, b_yh = (float(b) for b in track_bounds)
     if not (math.isfinite(b_yl) and math.isfinite(b_yh)) or b_yl >= b_yh:
         raise ValueError(f"cost_params track_bounds must be finite with b_yl < b_yh, "
                          f"got {track_bounds!r}")
+    if not (dt > 0 or math.isnan(dt)):
+        raise ValueError(f"cost_params dt must be > 0 (or NaN: no horizon), got {dt!r}")
     return CostKernelParams(
         w2=weights.w2, w4=weights.w4, w5=weights.w5, w6=weights.w6, w7=weights.w7,
         w8=weights.w8, s1=weights.s1, s2=weights.s2,
         p_yl=weights.p_yl, p_yh=weights.p_yh, p_delta=weights.p_delta, p_tau=weights.p_tau,
         p_u1=weights.p_u1, p_u2=weights.p_u2, p_obs=weights.p_obs, eps_obs=weights.eps_obs,
-        dt=weights.dt, b_yl=b_yl, b_yh=b_yh,
+        dt=float(dt), b_yl=b_yl, b_yh=b_yh,
         delta_min=-vehicle.delta_max, delta_max=vehicle.delta_max,
         tau_min=vehicle.tau_min, tau_max=vehicle.tau_max,
         ddelta_min=-vehicle.ddelta_max, ddelta_max=vehicle.ddelta_max,

@@ -8,34 +8,28 @@ population in lockstep) with the planner's nominal vehicle, and scored by eq:GA_
 applied input is the best candidate's ``b`` (eq:GA_prob9 at i = 0), converted to the env's
 action.
 
-The shell reads ``info["state"]``, ``info["obstacles"]`` and ``info["v_ref"]`` only, never the
-plant's friction. It validates them, calls the kernel, then checks the plan's finiteness: a
-non-finite plan falls back to the previous plan shifted by the control period, or zero rates,
-and is counted in ``stats["n_fallbacks"]``. The action then passes the shared
-:class:`planners.guard.ActionGuard` (shape, finiteness, [-1, 1]).
+The shell is :class:`planners.planner.ProblemPlanner`'s (info parsing, the fallback to the
+previous solution one control period on, ``last_plan``, the action through the shared
+:class:`planners.guard.ActionGuard`); the problem is its
+:class:`planners.problem.PlanningProblem`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from ga_drive_env.action import action_for_rates
 from ga_drive_env.checks import check_count
-from ga_drive_env.cost import CostKernelParams
-from ga_drive_env.info import StepInfo
 from ga_drive_env.state import NU, NX
 from planners.base import Plan
-from planners.context import PolicyContext, parse_info
-from planners.guard import ActionGuard
+from planners.context import PolicyContext
 from planners.horizon import HorizonConfig
 from planners.kernels.ga import IG_A1, IG_A2, IG_B1, IG_B2, N_KEPT, NG, GAKernelParams
 from planners.kernels.ga import plan as ga_plan
-from planners.kernels.planner_model import tyre_table
+from planners.planner import ProblemPlanner
 
 
 @dataclass(frozen=True)
@@ -85,10 +79,10 @@ class GAConfig(HorizonConfig):
     @cached_property
     def _kernel(self) -> GAKernelParams:
         return GAKernelParams(
-            n_steps=self.n_steps, n_pop=self.n_pop, n_gen=self.n_gen, var=self.var,
+            n_pop=self.n_pop, n_gen=self.n_gen, var=self.var,
             mut_threshold=self.mut_threshold, mut_range=self.mut_range,
             add_mut=self.additive_mutation, lim_u1=float(self.input_limits[0]),
-            lim_u2=float(self.input_limits[1]), model_dt=self.model_dt, n_sub=self.n_sub)
+            lim_u2=float(self.input_limits[1]))
 
     def kernel(self) -> GAKernelParams:
         """The settings as the NamedTuple the GA kernels take (built once)."""
@@ -108,74 +102,53 @@ def ramp_at(genes: np.ndarray, index: float) -> np.ndarray:
     return np.array([genes[IG_A1] * index + genes[IG_B1], genes[IG_A2] * index + genes[IG_B2]])
 
 
-class GaMpcPolicy:
-    """The paper's GA-MPC behind the :class:`planners.base.Policy` protocol."""
+class GaMpcPolicy(ProblemPlanner):
+    """The paper's GA-MPC behind the :class:`planners.base.Policy` protocol.
+
+    The shell is :class:`planners.planner.ProblemPlanner`'s; the warm start is the previous
+    plan's genes (eq:GA_prob2).
+    """
+
+    config: GAConfig
 
     def __init__(self, context: PolicyContext, config: GAConfig | None = None) -> None:
-        self.context = context
-        self.config = config if config is not None else GAConfig()
+        config = config if config is not None else GAConfig()
         vehicle = context.vehicle
         for k, bound, name in ((0, vehicle.ddelta_max, "ddelta_max"),
                                (1, vehicle.dtau_max, "dtau_max")):
-            if self.config.input_limits[k] > bound:
-                raise ValueError(f"GAConfig.input_limits[{k}] ({self.config.input_limits[k]}) "
+            if config.input_limits[k] > bound:
+                raise ValueError(f"GAConfig.input_limits[{k}] ({config.input_limits[k]}) "
                                  f"exceeds VehicleParams.{name} ({bound})")
-        track = context.track
-        self._table = track.table()
-        self._vp = vehicle.kernel()
-        self._tyre = tyre_table(self._vp.b, self._vp.c, self._vp.e)
-        # nominal bounds; the track table moves them with the road's edges along s
-        self._cp: CostKernelParams = self.config.weights.kernel(
-            vehicle, (float(track.bound_low), float(track.bound_high)))
-        self._gp = self.config.kernel()
-        self._lo = np.array([self._cp.ddelta_min, self._cp.dtau_min])
-        self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
-        self._t = np.arange(self.config.n_steps + 1) * self.config.dt
-        self._no_record = np.empty((0, self.config.n_pop, self.config.n_steps, NU))
-        self.guard = ActionGuard(context)
-        self.reset()
+        self._no_record = np.empty((0, config.n_pop, config.n_steps, NU))
+        super().__init__(context, config)
 
-    def reset(self, *, seed: int | None = None) -> None:
+    def restart(self, seed: int | None) -> None:
         """Forget the previous solution; seed the GA's generator."""
         self._rng = np.random.default_rng(seed)
         self._previous = np.zeros(NG)
-        self._last_plan: Plan | None = None
-        self._n_fallbacks = 0
-        self._n_plans = 0
-        self.guard.reset()
 
-    @property
-    def last_plan(self) -> Plan | None:
-        """The plan behind the latest action, or None before the first."""
-        return self._last_plan
+    def plan(self, state: np.ndarray, obstacles: np.ndarray, v_ref: float,
+             recorded: np.ndarray | None = None) -> Plan:
+        """Run one GA plan from ``state`` and return it (``inputs[0]`` is the applied input).
 
-    def set_friction(self, mu: float) -> None:
-        """Plan from the next ``act`` on with tyre-road friction ``mu`` [-] (kept by ``reset``).
-
-        Only the model's peak force D = mu F_z changes: the tyre table is F / D, the same at
-        every mu (the hook of :mod:`planners.adaptive`).
+        Args:
+            state: (NX,) current state.
+            obstacles: (K, NO) latest obstacle measurement.
+            v_ref: reference speed [m/s].
+            recorded: (n_gen, P, N, NU) written with each generation's candidate inputs, or
+                None (the benchmark replays them to time the evaluations alone).
         """
-        self._vp = self._vp._replace(mu=float(mu))
-
-    @property
-    def stats(self) -> dict[str, float]:
-        """Counters since the last reset: plans run and fallbacks taken."""
-        return {"n_plans": float(self._n_plans), "n_fallbacks": float(self._n_fallbacks)}
-
-    def plan(self, state: np.ndarray, obstacles: np.ndarray, v_ref: float) -> Plan:
-        """Run one GA plan from ``state`` and return it (``inputs[0]`` is the applied input)."""
         cfg = self.config
         previous = self._previous.copy()
         if cfg.shift_previous:
-            previous = shift_ramp(previous, self.context.dt / cfg.dt)
+            previous = shift_ramp(previous, self.control_steps)
         best = np.empty(NG)
         states = np.empty((cfg.n_steps + 1, NX))
         inputs = np.empty((cfg.n_steps, NU))
         history = np.empty(cfg.n_gen)
-        cost, n_nonfinite = ga_plan(state, v_ref, obstacles, previous, self._gp, self._table,
-                                    self._vp, self._tyre, self._cp, self._rng, best, states,
-                                    inputs, history, self._no_record)
-        self._n_plans += 1
+        cost, n_nonfinite = ga_plan(state, v_ref, obstacles, previous, cfg.kernel(),
+                                    self.problem.kernel, self._rng, best, states, inputs,
+                                    history, self._no_record if recorded is None else recorded)
         stats = {"generations": float(cfg.n_gen), "best_cost": float(cost),
                  "best_fitness": 1.0 / cost if math.isfinite(cost) and cost > 0 else 0.0,
                  "first_generation_cost": float(history[0]),
@@ -183,29 +156,9 @@ class GaMpcPolicy:
                  "n_nonfinite": float(n_nonfinite)}
         if np.all(np.isfinite(best)) and np.all(np.isfinite(inputs[0])):
             self._previous = best
-        return Plan(t=self._t, states=states, inputs=inputs, cost=float(cost), stats=stats)
+        return Plan(t=self.problem.t, states=states, inputs=inputs, cost=float(cost),
+                    stats=stats)
 
-    def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
-        """Normalised env action (2,) for the best plan's first input; always finite, in bounds."""
-        state, obstacles, v_ref = parse_info(info)
-        u = None
-        new_plan = None
-        if np.all(np.isfinite(state)) and math.isfinite(v_ref) and np.all(np.isfinite(obstacles)):
-            new_plan = self.plan(state, obstacles, v_ref)
-            if np.all(np.isfinite(new_plan.inputs[0])):
-                u = new_plan.inputs[0]
-        if u is None:
-            u = self._fallback()
-        u = np.clip(u, self._lo, self._hi)
-        if new_plan is not None:
-            stats = dict(new_plan.stats, n_fallbacks=float(self._n_fallbacks))
-            self._last_plan = dataclasses.replace(new_plan, stats=stats)
-        action = action_for_rates(u, state, self.context.action_mode, self.context.dt,
-                                  self.context.vehicle)
-        return self.guard(action, state)
-
-    def _fallback(self) -> np.ndarray:
-        """The previous solution one control period on, or zero rates; counted."""
-        self._n_fallbacks += 1
-        u = ramp_at(self._previous, self.context.dt / self.config.dt)
-        return u if np.all(np.isfinite(u)) else np.zeros(NU)
+    def fallback_input(self) -> np.ndarray:
+        """The previous solution's ramp one control period on [rad/s, N m/s]."""
+        return ramp_at(self._previous, self.control_steps)

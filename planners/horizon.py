@@ -1,4 +1,4 @@
-"""The prediction horizon and cost of the sampling planners (GA-MPC and MPPI share it)."""
+"""The prediction horizon and cost of the planners (GA-MPC, MPPI and NMPC share it)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ class HorizonConfig:
     n_steps: int = 20
     """Horizon N, number of horizon steps [-]."""
     dt: float = 0.12
-    """Horizon step [s]; must equal ``weights.dt``."""
+    """Horizon step [s], also the step of the cost's sums (eq:GA_cost1, eq:GA_cost6)."""
     model_dt: float = 0.06
     """Model integration step inside a horizon step [s]; ``dt`` must be a multiple of it."""
     weights: CostWeights = field(default_factory=CostWeights)
@@ -35,9 +35,6 @@ class HorizonConfig:
                              f"{owner}.model_dt ({self.model_dt})")
         if not isinstance(self.weights, CostWeights):
             raise ValueError(f"{owner}.weights must be CostWeights, got {self.weights!r}")
-        if abs(self.weights.dt - self.dt) > 1e-12:
-            raise ValueError(f"{owner}.dt ({self.dt}) must equal {owner}.weights.dt "
-                             f"({self.weights.dt})")
 
     @property
     def n_sub(self) -> int:

@@ -36,32 +36,31 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ga_drive_env.action import action_for_rates
 from ga_drive_env.checks import check_count, check_positive
-from ga_drive_env.info import StepInfo
 from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
 from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import IU_DDELTA, IU_DTAU, NU, NX
 from planners.base import Plan
-from planners.context import PolicyContext, parse_info
-from planners.guard import ActionGuard
+from planners.context import PolicyContext
 from planners.horizon import HorizonConfig
-from planners.kernels.planner_model import rollout, tyre_table
+from planners.kernels.planner_model import rollout
 from planners.kernels.population import evaluate_population
+from planners.planner import ProblemPlanner
 
 
 class MppiKernelParams(NamedTuple):
-    """Settings of one MPPI plan, for kernels (see :class:`MPPIConfig`)."""
+    """Settings of one MPPI plan, for kernels (see :class:`MPPIConfig`).
 
-    n_steps: int
+    The horizon and the model's steps are the problem's
+    (:class:`planners.kernels.problem.ProblemKernelParams`).
+    """
+
     n_samples: int
     n_iter: int
     temperature: float
     sigma_u1: float
     sigma_u2: float
     rho: float
-    model_dt: float
-    n_sub: int
 
 
 @dataclass(frozen=True)
@@ -103,10 +102,9 @@ class MPPIConfig(HorizonConfig):
     @cached_property
     def _kernel(self) -> MppiKernelParams:
         return MppiKernelParams(
-            n_steps=self.n_steps, n_samples=self.n_samples, n_iter=self.n_iter,
+            n_samples=self.n_samples, n_iter=self.n_iter,
             temperature=self.temperature, sigma_u1=float(self.sigma[0]),
-            sigma_u2=float(self.sigma[1]), rho=float(self.noise_correlation),
-            model_dt=self.model_dt, n_sub=self.n_sub)
+            sigma_u2=float(self.sigma[1]), rho=float(self.noise_correlation))
 
     def kernel(self) -> MppiKernelParams:
         """The settings as the NamedTuple the MPPI kernel takes (built once)."""
@@ -202,7 +200,7 @@ def control_term(nominal, noise, rho, sigma_u1, sigma_u2):
 
 
 @njit(cache=True)
-def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states, history):
+def mppi_plan(x0, v_ref, obstacles, nominal, m, problem, rng, states, history):
     """One MPPI plan (all iterations in one call); ``nominal`` (N, NU) is updated in place.
 
     Args:
@@ -211,10 +209,8 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
         obstacles: (K, NO) latest obstacle measurement.
         nominal: (N, NU) warm-start inputs, overwritten with the plan [rad/s, N m/s].
         m: :class:`MppiKernelParams`.
-        track: track table.
-        vp: vehicle kernel parameters (nominal friction).
-        tyre: :class:`planners.kernels.planner_model.TyreTable` of ``vp``.
-        cp: cost kernel parameters.
+        problem: :class:`planners.kernels.problem.ProblemKernelParams` (model at the
+            planner's friction, cost, horizon N of ``cost.dt``).
         rng: ``np.random.Generator``.
         states: (N + 1, NX) written with the plan's predicted states.
         history: (n_iter,) written with the lowest sampled S of each iteration.
@@ -223,7 +219,8 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
         ``(cost, n_nonfinite)``: L_tot of the returned plan and the number of samples with a
         non-finite cost.
     """
-    n = m.n_steps
+    n = problem.n_steps
+    track, vp, tyre, cp = problem.track, problem.vehicle, problem.tyre, problem.cost
     predictions = np.empty((n + 1, obstacles.shape[0], NO))
     predict_obstacles(obstacles, n, cp.dt, track.length, predictions)
     noise = np.empty((m.n_samples, n, NU))
@@ -238,8 +235,8 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
             for i in range(n):
                 samples[k, i, IU_DDELTA] = nominal[i, IU_DDELTA] + noise[k, i, IU_DDELTA]
                 samples[k, i, IU_DTAU] = nominal[i, IU_DTAU] + noise[k, i, IU_DTAU]
-        evaluate_population(x0, samples, 0, v_ref, predictions, m.model_dt, m.n_sub, track, vp,
-                            tyre, cp, costs)
+        evaluate_population(x0, samples, 0, v_ref, predictions, problem.model_dt,
+                            problem.n_sub, track, vp, tyre, cp, costs)
         lowest = math.inf
         for k in range(m.n_samples):
             if not math.isfinite(costs[k]):
@@ -258,80 +255,44 @@ def mppi_plan(x0, v_ref, obstacles, nominal, m, track, vp, tyre, cp, rng, states
     if not np.all(np.isfinite(x0)):
         states[:] = np.nan
         return math.inf, n_nonfinite
-    rollout(x0, nominal, m.model_dt, m.n_sub, track, vp, tyre, states)
+    rollout(x0, nominal, problem.model_dt, problem.n_sub, track, vp, tyre, states)
     return trajectory_cost(states, nominal, v_ref, predictions, track, cp), n_nonfinite
 
 
-class MppiPolicy:
-    """MPPI behind the :class:`planners.base.Policy` protocol, warm-started by shifting."""
+class MppiPolicy(ProblemPlanner):
+    """MPPI behind the :class:`planners.base.Policy` protocol, warm-started by shifting.
+
+    The shell is :class:`planners.planner.ProblemPlanner`'s; the warm start is the previous
+    plan's inputs shifted by the control period (the fallback's input is its first).
+    """
+
+    config: MPPIConfig
 
     def __init__(self, context: PolicyContext, config: MPPIConfig | None = None) -> None:
-        self.context = context
-        self.config = config if config is not None else MPPIConfig()
-        track = context.track
-        self._table = track.table()
-        self._vp = context.vehicle.kernel()
-        self._tyre = tyre_table(self._vp.b, self._vp.c, self._vp.e)
-        # nominal bounds; the track table moves them with the road's edges along s
-        self._cp = self.config.weights.kernel(
-            context.vehicle, (float(track.bound_low), float(track.bound_high)))
-        self._mp = self.config.kernel()
-        self._lo = np.array([self._cp.ddelta_min, self._cp.dtau_min])
-        self._hi = np.array([self._cp.ddelta_max, self._cp.dtau_max])
-        self._t = np.arange(self.config.n_steps + 1) * self.config.dt
-        self.guard = ActionGuard(context)
-        self.reset()
+        super().__init__(context, config if config is not None else MPPIConfig())
 
-    def reset(self, *, seed: int | None = None) -> None:
+    def restart(self, seed: int | None) -> None:
         """Zero the nominal inputs; seed the noise generator."""
         self._rng = np.random.default_rng(seed)
         self._nominal = np.zeros((self.config.n_steps, NU))
-        self._last_plan: Plan | None = None
-        self._n_fallbacks = 0
-        self.guard.reset()
 
-    @property
-    def last_plan(self) -> Plan | None:
-        """The plan behind the latest action, or None before the first."""
-        return self._last_plan
-
-    def set_friction(self, mu: float) -> None:
-        """Plan from the next ``act`` on with tyre-road friction ``mu`` [-] (kept by ``reset``).
-
-        Only the model's peak force D = mu F_z changes: the tyre table is F / D, the same at
-        every mu (the hook of :mod:`planners.adaptive`).
-        """
-        self._vp = self._vp._replace(mu=float(mu))
-
-    def act(self, obs: np.ndarray, info: StepInfo) -> np.ndarray:
-        """Normalised env action (2,) for the plan's first input; always finite and in bounds.
-
-        A non-finite plan falls back to the shifted previous plan (or zero rates), counted in
-        ``last_plan.stats["n_fallbacks"]``; the action then passes :attr:`guard`.
-        """
-        state, obstacles, v_ref = parse_info(info)
+    def plan(self, state: np.ndarray, obstacles: np.ndarray, v_ref: float) -> Plan:
+        """Run one MPPI plan from ``state`` and the shifted previous plan; return it."""
         cfg = self.config
-        u = None
-        if np.all(np.isfinite(state)) and math.isfinite(v_ref) and np.all(np.isfinite(obstacles)):
-            nominal = self._nominal.copy()
-            states = np.empty((cfg.n_steps + 1, NX))
-            history = np.empty(cfg.n_iter)
-            cost, n_bad = mppi_plan(state, v_ref, obstacles, nominal, self._mp, self._table,
-                                    self._vp, self._tyre, self._cp, self._rng, states, history)
-            if np.all(np.isfinite(nominal)):
-                u = nominal[0].copy()
-                self._last_plan = Plan(t=self._t, states=states, inputs=nominal, cost=float(cost),
-                                       stats={"iterations": float(cfg.n_iter),
-                                              "n_rollouts": float(cfg.n_iter * cfg.n_samples),
-                                              "best_sample_cost": float(history[-1]),
-                                              "n_nonfinite": float(n_bad),
-                                              "n_fallbacks": float(self._n_fallbacks)})
-                self._nominal = np.empty_like(nominal)
-                shift_inputs(nominal, min(self.context.dt / cfg.dt, 1.0), self._nominal)
-        if u is None or not np.all(np.isfinite(u)):
-            self._n_fallbacks += 1
-            u = self._nominal[0] if np.all(np.isfinite(self._nominal[0])) else np.zeros(NU)
-        u = np.clip(u, self._lo, self._hi)
-        action = action_for_rates(u, state, self.context.action_mode, self.context.dt,
-                                  self.context.vehicle)
-        return self.guard(action, state)
+        nominal = self._nominal.copy()
+        states = np.empty((cfg.n_steps + 1, NX))
+        history = np.empty(cfg.n_iter)
+        cost, n_bad = mppi_plan(state, v_ref, obstacles, nominal, cfg.kernel(),
+                                self.problem.kernel, self._rng, states, history)
+        if np.all(np.isfinite(nominal)):
+            self._nominal = np.empty_like(nominal)
+            shift_inputs(nominal, min(self.control_steps, 1.0), self._nominal)
+        return Plan(t=self.problem.t, states=states, inputs=nominal, cost=float(cost),
+                    stats={"iterations": float(cfg.n_iter),
+                           "n_rollouts": float(cfg.n_iter * cfg.n_samples),
+                           "best_sample_cost": float(history[-1]),
+                           "n_nonfinite": float(n_bad)})
+
+    def fallback_input(self) -> np.ndarray:
+        """The first input of the shifted previous plan [rad/s, N m/s]."""
+        return self._nominal[0]

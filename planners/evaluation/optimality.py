@@ -3,7 +3,7 @@
 The study samples states from closed-loop runs, then, at each state, plans once with GA-MPC
 and MPPI at several rollout budgets and solves the same problem with IPOPT
 (:mod:`planners.nmpc`, the ``nmpc`` extra). Every plan is scored by one function,
-:meth:`planners.nmpc.problem.ShootingProblem.score`: its inputs clipped to the rate bounds,
+:meth:`planners.problem.PlanningProblem.score`: its inputs clipped to the rate bounds,
 rolled out by the planner model, L_tot by the cost kernel.
 
 * **States.** Each :class:`StateSource` is one closed-loop episode of a policy (through
@@ -51,8 +51,8 @@ from planners.evaluation.pool import set_numba_threads
 from planners.ga_mpc import GAConfig
 from planners.kernels.ga import N_KEPT, NG
 from planners.kernels.ga import plan as ga_plan
-from planners.kernels.planner_model import tyre_table
 from planners.mppi import MPPIConfig, mppi_plan, shift_inputs
+from planners.problem import PlanningProblem
 from planners.registry import make_policy
 
 PAPER_BUDGET = (50, 10)
@@ -208,42 +208,37 @@ def _ramp_genes(inputs: np.ndarray) -> np.ndarray:
 
 
 class _Planners:
-    """GA-MPC and MPPI plan kernels and the IPOPT problem, for one track and vehicle."""
+    """GA-MPC and MPPI plan kernels and the IPOPT problem, on one planning problem."""
 
     def __init__(self, context: PolicyContext, config: GapStudyConfig) -> None:
         from planners.nmpc.problem import ShootingProblem, SolverSettings  # the nmpc extra
 
-        self.cfg = cfg = GAConfig()
+        self.cfg = GAConfig()
         self.mppi_temperature = config.mppi_temperature
-        vp = context.vehicle.kernel()
-        track = context.track
-        cp = cfg.weights.kernel(context.vehicle, (float(track.bound_low),
-                                                  float(track.bound_high)))
-        self.problem = ShootingProblem(
-            track.table(), vp, tyre_table(vp.b, vp.c, vp.e), cp, cfg.n_steps, cfg.model_dt,
-            cfg.n_sub, SolverSettings(max_iter=config.ipopt_max_iter, tol=config.ipopt_tol))
+        self.problem = PlanningProblem.from_context(context, self.cfg)
+        self.solver = ShootingProblem(
+            self.problem, SolverSettings(max_iter=config.ipopt_max_iter, tol=config.ipopt_tol))
 
     def ga(self, x: SampledState, n_pop: int, n_gen: int, seed: int):
         # GA-MPC's kernel settings at this budget; N_pop = 10 is below GAConfig's minimum of
         # 12 and leaves no crossover children: elite and 9 variational candidates, mutated
         g = self.cfg.kernel()._replace(n_pop=n_pop, n_gen=n_gen)
-        n = self.cfg.n_steps
+        n = self.problem.n_steps
         best, states, inputs = np.empty(NG), np.empty((n + 1, NX)), np.empty((n, NU))
-        p = self.problem
         start = time.perf_counter()
-        ga_plan(x.state, x.v_ref, x.obstacles, _ramp_genes(x.previous), g, p.track, p.vehicle,
-                p.tyre, p.cost, np.random.default_rng(seed), best, states, inputs,
-                np.empty(n_gen), np.empty((0, n_pop, n, NU)))
+        ga_plan(x.state, x.v_ref, x.obstacles, _ramp_genes(x.previous), g, self.problem.kernel,
+                np.random.default_rng(seed), best, states, inputs, np.empty(n_gen),
+                np.empty((0, n_pop, n, NU)))
         return inputs, time.perf_counter() - start
 
     def mppi(self, x: SampledState, n_samples: int, seed: int):
         m = MPPIConfig(n_samples=n_samples, temperature=self.mppi_temperature).kernel()
         nominal = np.empty_like(x.previous)
-        shift_inputs(np.ascontiguousarray(x.previous), min(x.dt / self.cfg.dt, 1.0), nominal)
-        p = self.problem
+        shift_inputs(np.ascontiguousarray(x.previous), min(x.dt / self.problem.dt, 1.0),
+                     nominal)
         start = time.perf_counter()
-        mppi_plan(x.state, x.v_ref, x.obstacles, nominal, m, p.track, p.vehicle, p.tyre, p.cost,
-                  np.random.default_rng(seed), np.empty((self.cfg.n_steps + 1, NX)),
+        mppi_plan(x.state, x.v_ref, x.obstacles, nominal, m, self.problem.kernel,
+                  np.random.default_rng(seed), np.empty((self.problem.n_steps + 1, NX)),
                   np.empty(1))
         return nominal, time.perf_counter() - start
 
@@ -273,7 +268,7 @@ def study_state(planners: _Planners, x: SampledState, state_id: int,
         rows.append(_row(state_id, "mppi", f"{n_pop}x{n_gen}", n_pop * n_gen, cost, wall))
     zero = np.zeros_like(x.previous)
     for ramp, name in ((False, "ipopt"), (True, "ipopt-ramp")):
-        solves = [p.solve(x.state, x.obstacles, x.v_ref, guess, ramp=ramp)
+        solves = [planners.solver.solve(x.state, x.obstacles, x.v_ref, guess, ramp=ramp)
                   for guess in (zero, ga_best)]
         for start, sol in zip(("cold", "from-ga"), solves, strict=True):
             rows.append(_row(state_id, f"{name}-{start}", "-", 0, sol.cost, sol.wall_time,
@@ -306,7 +301,7 @@ def run_study(config: GapStudyConfig, progress: bool = True
             rows.extend(study_state(planners, x, i, config))
     finally:
         set_numba_threads(old_threads)
-    return states, rows, {"ipopt_build_time_s": planners.problem.build_time}
+    return states, rows, {"ipopt_build_time_s": planners.solver.build_time}
 
 
 def summary_table(rows: Sequence[dict], budgets=BUDGETS) -> list[dict]:

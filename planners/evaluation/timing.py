@@ -1,8 +1,9 @@
 """Plan throughput of the sampling planners at default sizes (docs/design.md §12; a benchmark).
 
-:func:`time_plans` times the one-call plan kernel of GA-MPC (50 x 10 candidates, 20 steps of
-0.12 s, 40 model steps each) or MPPI (500 samples), and splits the time between the rollouts
-(:func:`planners.kernels.ga.evaluate_population`, model and cost) and the rest (population
+:func:`time_plans` times the ``plan`` of the GA-MPC policy (one kernel call: 50 x 10
+candidates, 20 steps of 0.12 s, 40 model steps each) or of MPPI (500 samples), warm-started
+as in closed loop, and splits the time between the rollouts (the problem's evaluation,
+:meth:`planners.problem.PlanningProblem.evaluate`: model and cost) and the rest (population
 bookkeeping, random draws, obstacle prediction, the returned plan's states). The GA's split
 replays the 10 generations of one of its own plans through the evaluation alone.
 """
@@ -15,17 +16,12 @@ from dataclasses import asdict, dataclass
 import numba
 import numpy as np
 
-from ga_drive_env.cost import CostWeights
-from ga_drive_env.kernels.cost import predict_obstacles
 from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, NU, NX
 from ga_drive_env.tracks.track import Track
-from ga_drive_env.vehicle import VehicleParams
-from planners.ga_mpc import GAConfig
-from planners.kernels.ga import NG, plan
-from planners.kernels.planner_model import tyre_table
-from planners.kernels.population import evaluate_population
-from planners.mppi import MPPIConfig, mppi_plan
+from planners.context import PolicyContext
+from planners.ga_mpc import GaMpcPolicy
+from planners.mppi import MppiPolicy
 
 PLANNERS = ("ga-mpc", "mppi")
 
@@ -91,16 +87,10 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
     """
     if planner not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
-    track = Track.urban_lap() if track is None else track
-    table = track.table()
-    vehicle = VehicleParams()
-    weights = CostWeights()
-    cp = weights.kernel(vehicle, (float(track.bound_low), float(track.bound_high)))
-    vp = vehicle.kernel()
-    tyre = tyre_table(vp.b, vp.c, vp.e)
+    context = PolicyContext(track=Track.urban_lap() if track is None else track)
     x0 = np.zeros(NX)
     x0[IX_S] = 0.0
-    x0[IX_PSI] = float(track.heading(0.0))
+    x0[IX_PSI] = float(context.track.heading(0.0))
     x0[IX_VX] = v
     x0[IX_TAU] = 5.0
     obstacles = np.zeros((0, NO))
@@ -108,12 +98,8 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
     if n_threads is not None:
         numba.set_num_threads(n_threads)
     try:
-        if planner == "ga-mpc":
-            total, rollout_s, n_rollouts = _time_ga(x0, obstacles, table, vp, tyre, cp, n_plans,
-                                                    repeats, seed)
-        else:
-            total, rollout_s, n_rollouts = _time_mppi(x0, obstacles, table, vp, tyre, cp, n_plans,
-                                                      repeats, seed)
+        timer = _time_ga if planner == "ga-mpc" else _time_mppi
+        total, rollout_s, n_rollouts = timer(context, x0, obstacles, n_plans, repeats, seed)
         used = numba.get_num_threads()
     finally:
         numba.set_num_threads(previous_threads)
@@ -123,34 +109,26 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
                       n_rollouts=n_rollouts, v=v)
 
 
-def _time_ga(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
-    cfg = GAConfig()
-    g = cfg.kernel()
-    rng = np.random.default_rng(seed)
-    previous = np.zeros(NG)
-    best = np.empty(NG)
-    states = np.empty((cfg.n_steps + 1, NX))
-    inputs = np.empty((cfg.n_steps, NU))
-    history = np.empty(cfg.n_gen)
-    no_record = np.empty((0, cfg.n_pop, cfg.n_steps, NU))
+def _time_ga(context, x0, obstacles, n_plans, repeats, seed):
+    policy = GaMpcPolicy(context)
+    policy.reset(seed=seed)
+    cfg, problem = policy.config, policy.problem
+    v_ref = float(x0[IX_VX])
 
-    def one_plan(recorded=no_record):
-        plan(x0, x0[IX_VX], obstacles, previous, g, table, vp, tyre, cp, rng, best, states,
-             inputs, history, recorded)
-        previous[:] = best
+    def one_plan():
+        policy.plan(x0, obstacles, v_ref)  # warm-started by the previous plan, as in closed loop
 
     one_plan()  # compile and warm up
     # the generations of one real plan, replayed to time their evaluations alone
     generations = np.empty((cfg.n_gen, cfg.n_pop, cfg.n_steps, NU))
-    one_plan(generations)
-    predictions = np.empty((cfg.n_steps + 1, obstacles.shape[0], NO))
-    predict_obstacles(obstacles, cfg.n_steps, cfg.dt, table.length, predictions)
+    policy.plan(x0, obstacles, v_ref, recorded=generations)
+    predictions = problem.predictions(obstacles)
     costs = np.empty(cfg.n_pop)
 
     def evaluations():
         for gen in range(cfg.n_gen):
-            evaluate_population(x0, generations[gen], 0 if gen == 0 else 1, x0[IX_VX],
-                                predictions, g.model_dt, g.n_sub, table, vp, tyre, cp, costs)
+            problem.evaluate(x0, generations[gen], v_ref, predictions, costs,
+                             first=0 if gen == 0 else 1)
 
     evaluations()
     total = _best_of(one_plan, n_plans, repeats)
@@ -158,27 +136,23 @@ def _time_ga(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
     return total, min(rollout_s, total), cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1)
 
 
-def _time_mppi(x0, obstacles, table, vp, tyre, cp, n_plans, repeats, seed):
-    cfg = MPPIConfig()
-    m = cfg.kernel()
-    rng = np.random.default_rng(seed)
-    nominal = np.zeros((cfg.n_steps, NU))
-    states = np.empty((cfg.n_steps + 1, NX))
-    history = np.empty(cfg.n_iter)
+def _time_mppi(context, x0, obstacles, n_plans, repeats, seed):
+    policy = MppiPolicy(context)
+    policy.reset(seed=seed)
+    cfg, problem = policy.config, policy.problem
+    v_ref = float(x0[IX_VX])
 
     def one_plan():
-        mppi_plan(x0, x0[IX_VX], obstacles, nominal, m, table, vp, tyre, cp, rng, states,
-                  history)
+        policy.plan(x0, obstacles, v_ref)
 
     samples = np.random.default_rng(seed).normal(size=(cfg.n_samples, cfg.n_steps, NU))
     samples *= np.array(cfg.sigma)
-    predictions = np.empty((cfg.n_steps + 1, 0, NO))
+    predictions = problem.predictions(obstacles)
     costs = np.empty(cfg.n_samples)
 
     def evaluations():
         for _ in range(cfg.n_iter):
-            evaluate_population(x0, samples, 0, x0[IX_VX], predictions, m.model_dt, m.n_sub,
-                                table, vp, tyre, cp, costs)
+            problem.evaluate(x0, samples, v_ref, predictions, costs)
 
     one_plan()
     evaluations()
@@ -262,7 +236,6 @@ def time_closed_loop(policy: str = "ga-mpc", scenario: str = "lap", v_ref: float
     import gymnasium as gym
 
     import ga_drive_env
-    from planners.context import PolicyContext
     from planners.evaluation.episode import run_episode
     from planners.registry import make_policy
 

@@ -67,8 +67,10 @@ N_KEPT = 1 + N_VARIATIONAL
 class GAKernelParams(NamedTuple):
     """Settings of one GA plan, for kernels (see :class:`planners.ga_mpc.GAConfig`).
 
+    The horizon and the model's steps are the problem's
+    (:class:`planners.kernels.problem.ProblemKernelParams`).
+
     Attributes:
-        n_steps: horizon N [-].
         n_pop: population size [-].
         n_gen: generations, each one evaluated population [-].
         var: relative variation of b in the variational candidates [-].
@@ -77,11 +79,8 @@ class GAKernelParams(NamedTuple):
         add_mut: additive mutation, a fraction of lim (b) or lim / (N - 1) (a); 0 is off [-].
         lim_u1: steering-rate limit of eq:GA_prob3 [rad/s].
         lim_u2: torque-rate limit of eq:GA_prob3 [N m/s].
-        model_dt: model step inside a horizon step [s].
-        n_sub: model steps per horizon step [-].
     """
 
-    n_steps: int
     n_pop: int
     n_gen: int
     var: float
@@ -90,8 +89,6 @@ class GAKernelParams(NamedTuple):
     add_mut: float
     lim_u1: float
     lim_u2: float
-    model_dt: float
-    n_sub: int
 
 
 @njit(cache=True)
@@ -142,19 +139,20 @@ def random_candidate(lim_u1, lim_u2, n_steps, rng, out):
 
 
 @njit(cache=True)
-def initial_population(previous, g, rng, out):
+def initial_population(previous, g, n_steps, rng, out):
     """Previous solution, its 9 variational candidates, then random ones (sec:GA_init_popul).
 
     Args:
         previous: (NG,) the solution of the previous plan (zeros at the first plan).
         g: :class:`GAKernelParams`.
+        n_steps: horizon N.
         rng: ``np.random.Generator``.
         out: (P, NG) written with the population.
     """
     out[0] = previous
     variational(previous, g.var, out[1:N_KEPT])
     for j in range(N_KEPT, out.shape[0]):
-        random_candidate(g.lim_u1, g.lim_u2, g.n_steps, rng, out[j])
+        random_candidate(g.lim_u1, g.lim_u2, n_steps, rng, out[j])
 
 
 @njit(cache=True)
@@ -215,15 +213,16 @@ def crossover(parent1, parent2, rng, child1, child2):
 
 
 @njit(cache=True)
-def mutate(genes, g, rng):
+def mutate(genes, g, n_steps, rng):
     """Multiplicative mutation above a threshold (eq:GA_prob8), in place.
 
     For each gene: draw beta in [0, 1]; if ``beta >= beta_th`` draw alpha_mut in
     [-range, range] and set ``x = (1 + alpha_mut) x``. With ``g.add_mut > 0`` a mutated gene
     also moves by ``add_mut * scale * U(-1, 1)`` (one more draw), scale = lim for b and
-    lim / (N - 1) for a, so a gene at zero can leave zero (the multiplicative rule cannot).
+    lim / (N - 1) for a (N = ``n_steps``), so a gene at zero can leave zero (the
+    multiplicative rule cannot).
     """
-    span = max(g.n_steps - 1, 1)
+    span = max(n_steps - 1, 1)
     for k in range(NG):
         if rng.random() >= g.mut_threshold:
             alpha_mut = (2.0 * rng.random() - 1.0) * g.mut_range
@@ -247,7 +246,7 @@ def best_index(costs):
 
 
 @njit(cache=True)
-def next_generation(genes, costs, g, rng, out):
+def next_generation(genes, costs, g, n_steps, rng, out):
     """Selection, crossover with elitism, mutation: the population of the next generation.
 
     Row 0 of ``out`` is the best of ``genes`` (elitism), rows 1..9 its variational candidates,
@@ -258,6 +257,7 @@ def next_generation(genes, costs, g, rng, out):
         genes: (P, NG) current population.
         costs: (P,) their L_tot (non-finite allowed).
         g: :class:`GAKernelParams`.
+        n_steps: horizon N.
         rng: ``np.random.Generator``.
         out: (P, NG) written with the new population (must not alias ``genes``).
     """
@@ -277,7 +277,7 @@ def next_generation(genes, costs, g, rng, out):
         second = out[row + 1] if row + 1 < n_pop else spare
         crossover(genes[parents[2 * m]], genes[parents[2 * m + 1]], rng, out[row], second)
     for j in range(1, n_pop):
-        mutate(out[j], g, rng)
+        mutate(out[j], g, n_steps, rng)
 
 
 @njit(cache=True)
@@ -288,8 +288,8 @@ def population_inputs(genes, n_steps, out):
 
 
 @njit(cache=True)
-def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, states, inputs,
-         history, recorded):
+def plan(x0, v_ref, obstacles, previous, g, problem, rng, best, states, inputs, history,
+         recorded):
     """One GA-MPC plan: all generations in one call (paper §IV).
 
     Args:
@@ -298,10 +298,8 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, stat
         obstacles: (K, NO) latest obstacle measurement.
         previous: (NG,) previous solution (zeros at the first plan).
         g: :class:`GAKernelParams`.
-        track: track table.
-        vp: vehicle kernel parameters (nominal friction).
-        tyre: :class:`planners.kernels.planner_model.TyreTable` of ``vp``.
-        cp: cost kernel parameters.
+        problem: :class:`planners.kernels.problem.ProblemKernelParams` (model at the
+            planner's friction, cost, horizon N of ``cost.dt``).
         rng: ``np.random.Generator``; advanced by the plan.
         best: (NG,) written with the best genes.
         states: (N + 1, NX) written with the best candidate's predicted states.
@@ -315,29 +313,30 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, stat
         ``(best_cost, n_nonfinite)``: L_tot of ``best`` and how many evaluated candidates had a
         non-finite cost.
     """
-    n = g.n_steps
+    n = problem.n_steps
+    track, vp, tyre, cp = problem.track, problem.vehicle, problem.tyre, problem.cost
     predictions = np.empty((n + 1, obstacles.shape[0], NO))
     predict_obstacles(obstacles, n, cp.dt, track.length, predictions)
     genes = np.empty((g.n_pop, NG))
     scratch = np.empty((g.n_pop, NG))
     pop_inputs = np.empty((g.n_pop, n, NU))
     costs = np.empty(g.n_pop)
-    initial_population(previous, g, rng, genes)
+    initial_population(previous, g, n, rng, genes)
     n_nonfinite = 0
     for gen in range(g.n_gen):
         population_inputs(genes, n, pop_inputs)
         if recorded.shape[0] > 0:
             recorded[gen] = pop_inputs
         first = 0 if gen == 0 else 1  # the elite's cost carries over
-        evaluate_population(x0, pop_inputs, first, v_ref, predictions, g.model_dt, g.n_sub, track,
-                            vp, tyre, cp, costs)
+        evaluate_population(x0, pop_inputs, first, v_ref, predictions, problem.model_dt,
+                            problem.n_sub, track, vp, tyre, cp, costs)
         for j in range(first, g.n_pop):
             if not math.isfinite(costs[j]):
                 n_nonfinite += 1
         k = best_index(costs)
         history[gen] = costs[k]
         if gen + 1 < g.n_gen:
-            next_generation(genes, costs, g, rng, scratch)
+            next_generation(genes, costs, g, n, rng, scratch)
             best_cost = costs[k]
             genes, scratch = scratch, genes
             costs[0] = best_cost
@@ -349,7 +348,7 @@ def plan(x0, v_ref, obstacles, previous, g, track, vp, tyre, cp, rng, best, stat
         inputs[i, IU_DTAU] = min(max(inputs[i, IU_DTAU], cp.dtau_min), cp.dtau_max)
     if np.all(np.isfinite(x0)):
         # The plan's states: interval boundaries of the same model steps as the evaluation.
-        rollout(x0, inputs, g.model_dt, g.n_sub, track, vp, tyre, states)
+        rollout(x0, inputs, problem.model_dt, problem.n_sub, track, vp, tyre, states)
     else:
         states[:] = np.nan
     return costs[k], n_nonfinite

@@ -33,7 +33,8 @@ most ``MAX_SCHEDULE_PASSES`` solves).
 
 **Scoring.** The returned cost is always the kernel's: the solution's inputs rolled out by
 :func:`planners.kernels.planner_model.rollout` and scored by
-:func:`ga_drive_env.kernels.cost.trajectory_cost`, exactly as a GA candidate is scored.
+:func:`ga_drive_env.kernels.cost.trajectory_cost` (:meth:`planners.problem.PlanningProblem.score`),
+exactly as a GA candidate is scored.
 """
 
 from __future__ import annotations
@@ -45,14 +46,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ga_drive_env.cost import CostKernelParams
-from ga_drive_env.kernels.chs import TrackTable, wrap_ds
-from ga_drive_env.kernels.cost import predict_obstacles, trajectory_cost
+from ga_drive_env.kernels.chs import wrap_ds
 from ga_drive_env.kernels.obstacles import IO_S, NO
-from ga_drive_env.kernels.vehicle import VehicleKernelParams
 from ga_drive_env.state import IU_DDELTA, IU_DTAU, IX_DELTA, IX_S, IX_TAU, NU, NX
 from planners.kernels.ga import IG_A1, IG_A2, IG_B1, IG_B2, NG
-from planners.kernels.planner_model import TyreTable, rollout
+from planners.kernels.planner_model import rollout
 from planners.nmpc.cost import stage_terms
 from planners.nmpc.model import (
     MAX_SUBSTEPS,
@@ -62,6 +60,7 @@ from planners.nmpc.model import (
     step_lengths,
     substep_counts,
 )
+from planners.problem import PlanningProblem
 
 X_SCALE = np.array([10.0, 1.0, 1.0, 10.0, 1.0, 1.0, 0.5, 500.0])
 """Scale of each state in the decision vector [SI units of the state]."""
@@ -116,20 +115,13 @@ class Solution:
 
 
 class ShootingProblem:
-    """The multiple-shooting NLP for one track, vehicle, cost and horizon."""
+    """The multiple-shooting NLP of one :class:`planners.problem.PlanningProblem`."""
 
-    def __init__(self, track: TrackTable, vehicle: VehicleKernelParams, tyre: TyreTable,
-                 cost: CostKernelParams, n_steps: int, model_dt: float, n_sub: int,
-                 settings: SolverSettings | None = None) -> None:
-        self.track = track
-        self.vehicle = vehicle
-        self.tyre = tyre
-        self.cost = cost
-        self.n_steps = n_steps
-        self.model_dt = model_dt
-        self.n_sub = n_sub
+    def __init__(self, problem: PlanningProblem, settings: SolverSettings | None = None) -> None:
+        self.problem = problem
+        """The planning problem (model, cost, horizon), fixed: the solvers are built on it."""
         self.settings = settings if settings is not None else SolverSettings()
-        self._road = road_function(track)
+        self._road = road_function(problem.kernel.track)
         self._solvers: dict[tuple[int, int], ca.Function] = {}
         self.build_time = 0.0
         """Wall time spent building solvers so far [s]."""
@@ -145,14 +137,15 @@ class ShootingProblem:
         return self._solvers[key]
 
     def _build(self, n_obstacles: int, max_sub: int, ramp: bool) -> ca.Function:
-        n, c = self.n_steps, self.cost
-        interval = interval_function(self._road, self.vehicle, self.n_sub, max_sub)
+        pk = self.problem.kernel
+        n, c = pk.n_steps, pk.cost
+        interval = interval_function(self._road, pk.vehicle, pk.n_sub, max_sub)
         zx = ca.SX.sym("zx", NX, n + 1)
         zu = ca.SX.sym("zu", NG if ramp else NU * n)
         x0 = ca.SX.sym("x0", NX)
         v_ref = ca.SX.sym("v_ref")
         obs = ca.SX.sym("obs", NO * n_obstacles, n + 1)
-        h = ca.SX.sym("h", self.n_sub * max_sub, n)
+        h = ca.SX.sym("h", pk.n_sub * max_sub, n)
         xs, us = ca.DM(X_SCALE), ca.DM(U_SCALE)
         x = [x0 + xs * zx[:, k] for k in range(n + 1)]
         if ramp:  # genes [a_1, b_1, a_2, b_2], a scaled by 1 / (N - 1) (eq:GA_prob9)
@@ -187,35 +180,13 @@ class ShootingProblem:
 
     # --- solving ---------------------------------------------------------------------------
 
-    def predictions(self, obstacles: np.ndarray) -> np.ndarray:
-        """(N + 1, K, NO) constant-velocity obstacle predictions (the planners' own)."""
-        out = np.empty((self.n_steps + 1, obstacles.shape[0], NO))
-        predict_obstacles(np.ascontiguousarray(obstacles, dtype=np.float64), self.n_steps,
-                          self.cost.dt, self.track.length, out)
-        return out
-
-    def rollout(self, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-        """(N + 1, NX) the planner model's states under ``inputs`` (N, NU)."""
-        states = np.empty((inputs.shape[0] + 1, NX))
-        rollout(x0, np.ascontiguousarray(inputs), self.model_dt, self.n_sub, self.track,
-                self.vehicle, self.tyre, states)
-        return states
-
-    def score(self, x0: np.ndarray, inputs: np.ndarray, v_ref: float,
-              predictions: np.ndarray) -> tuple[float, np.ndarray]:
-        """Kernel L_tot of ``inputs`` clipped to the rate bounds, and the states they give."""
-        c = self.cost
-        u = np.clip(inputs, [c.ddelta_min, c.dtau_min], [c.ddelta_max, c.dtau_max])
-        u = np.ascontiguousarray(u, dtype=np.float64)
-        states = self.rollout(x0, u)
-        return float(trajectory_cost(states, u, v_ref, predictions, self.track, c)), states
-
     def counts(self, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """(N * n_sub,) the planner model's sub-steps of each model step under ``inputs``."""
-        fine = np.repeat(np.ascontiguousarray(inputs), self.n_sub, axis=0)
+        k = self.problem.kernel
+        fine = np.repeat(np.ascontiguousarray(inputs), k.n_sub, axis=0)
         states = np.empty((fine.shape[0] + 1, NX))
-        rollout(x0, fine, self.model_dt, 1, self.track, self.vehicle, self.tyre, states)
-        return substep_counts(states[:-1], self.model_dt, self.vehicle)
+        rollout(x0, fine, k.model_dt, 1, k.track, k.vehicle, k.tyre, states)
+        return substep_counts(states[:-1], k.model_dt, k.vehicle)
 
     def solve(self, x0: np.ndarray, obstacles: np.ndarray, v_ref: float,
               guess: np.ndarray, ramp: bool = False) -> Solution:
@@ -229,29 +200,29 @@ class ShootingProblem:
                 (with ``ramp``, its least-squares ramp).
             ramp: optimise GA-MPC's linear ramps instead of free inputs (module docstring).
         """
-        c = self.cost
-        lo_u = np.array([c.ddelta_min, c.dtau_min])
-        hi_u = np.array([c.ddelta_max, c.dtau_max])
-        inputs = np.clip(np.asarray(guess, dtype=np.float64), lo_u, hi_u)
+        problem = self.problem
+        inputs = problem.clip_inputs(np.asarray(guess, dtype=np.float64))
         if ramp:
-            inputs = np.clip(self._ramp_inputs(self._fit_ramp(inputs)), lo_u, hi_u)
-        predictions = self.predictions(obstacles)
-        origin = lap_origin(float(x0[IX_S]), self.track.length)
+            inputs = problem.clip_inputs(self._ramp_inputs(self._fit_ramp(inputs)))
+        predictions = problem.predictions(obstacles)
+        length = problem.kernel.track.length
+        origin = lap_origin(float(x0[IX_S]), length)
         obs = predictions.copy()
         for k in range(obs.shape[0]):  # unwrap relative to the ego's start (module docstring)
             for i in range(obs.shape[1]):
                 obs[k, i, IO_S] = x0[IX_S] - origin + wrap_ds(obs[k, i, IO_S] - x0[IX_S],
-                                                             self.track.length)
+                                                             length)
         x0_w = np.array(x0, dtype=np.float64)
         x0_w[IX_S] -= origin
         counts = self.counts(x0, inputs)
-        states = self.rollout(x0, inputs)
+        states = problem.rollout(x0, inputs)
         iterations, solves, wall, objective = 0, 0, 0.0, math.nan
         success, status = False, "not solved"
         while solves < MAX_SCHEDULE_PASSES:
             max_sub = int(min(max(counts.max(), 1), MAX_SUBSTEPS))
             solver = self._solver(obstacles.shape[0], max_sub, ramp)
-            h = step_lengths(counts, self.model_dt, max_sub).reshape(self.n_steps, -1).T
+            h = step_lengths(counts, problem.kernel.model_dt, max_sub).reshape(problem.n_steps,
+                                                                               -1).T
             z0 = self._pack(states, inputs, x0, ramp)
             lbz, ubz, lbg, ubg = self._bounds(x0, ramp)
             p = np.concatenate((x0_w, [v_ref], self._obstacle_block(obs), h.ravel(order="F")))
@@ -272,13 +243,13 @@ class ShootingProblem:
             z = np.asarray(result["x"]).ravel()
             if not np.all(np.isfinite(z)):
                 break
-            inputs = np.clip(self._inputs(z, ramp), lo_u, hi_u)
-            states = self.rollout(x0, inputs)
+            inputs = problem.clip_inputs(self._inputs(z, ramp))
+            states = problem.rollout(x0, inputs)
             new_counts = self.counts(x0, inputs)
             if np.array_equal(new_counts, counts):
                 break
             counts = new_counts
-        cost, states = self.score(x0, inputs, v_ref, predictions)
+        cost, states = problem.score(x0, inputs, v_ref, predictions)
         return Solution(inputs=inputs, states=states, cost=cost, objective=objective,
                         success=success, status=status, iterations=iterations, solves=solves,
                         wall_time=wall)
@@ -287,7 +258,7 @@ class ShootingProblem:
 
     def _fit_ramp(self, inputs: np.ndarray) -> np.ndarray:
         """Scaled genes [a_1, b_1, a_2, b_2] of the least-squares ramp through ``inputs``."""
-        n = self.n_steps
+        n = self.problem.n_steps
         span = max(n - 1, 1)
         basis = np.column_stack((np.arange(n) / span, np.ones(n)))
         coef = np.linalg.lstsq(basis, inputs / U_SCALE, rcond=None)[0]  # (2, NU)
@@ -298,7 +269,8 @@ class ShootingProblem:
 
     def _ramp_inputs(self, genes: np.ndarray) -> np.ndarray:
         """(N, NU) inputs of the scaled genes [a_1, b_1, a_2, b_2] [rad/s, N m/s]."""
-        k = np.arange(self.n_steps) / max(self.n_steps - 1, 1)
+        n = self.problem.n_steps
+        k = np.arange(n) / max(n - 1, 1)
         return np.column_stack((genes[IG_A1] * k + genes[IG_B1],
                                 genes[IG_A2] * k + genes[IG_B2])) * U_SCALE
 
@@ -310,12 +282,13 @@ class ShootingProblem:
         return np.concatenate((zx.ravel(), zu))
 
     def _inputs(self, z: np.ndarray, ramp: bool) -> np.ndarray:
-        zu = z[NX * (self.n_steps + 1):]
-        return self._ramp_inputs(zu) if ramp else zu.reshape(self.n_steps, NU) * U_SCALE
+        n = self.problem.n_steps
+        zu = z[NX * (n + 1):]
+        return self._ramp_inputs(zu) if ramp else zu.reshape(n, NU) * U_SCALE
 
     def _bounds(self, x0: np.ndarray, ramp: bool) -> tuple[np.ndarray, ...]:
         """Bounds on the decision vector and on the constraints: (lbz, ubz, lbg, ubg)."""
-        n, c = self.n_steps, self.cost
+        n, c = self.problem.n_steps, self.problem.kernel.cost
         lo = np.full((n + 1, NX), -np.inf)
         hi = np.full((n + 1, NX), np.inf)
         lo[:, IX_DELTA] = (c.delta_min - x0[IX_DELTA]) / X_SCALE[IX_DELTA]

@@ -30,8 +30,8 @@ VEHICLE = VehicleParams()
 # distinct values so that a swapped weight, a wrong sign or a lost factor changes the result
 WEIGHTS = CostWeights(w2=2.0, w4=3.0, w5=5.0, w6=7.0, w7=11.0, w8=1.3e-5, s1=17.0, s2=1.9e-7,
                       p_yl=2.3, p_yh=2.9, p_delta=3.1, p_tau=3.7e-3, p_u1=4.1, p_u2=4.3e-4,
-                      p_obs=0.47, eps_obs=0.053, dt=0.12)
-C = cost_params(WEIGHTS, VEHICLE, (-1.6, 1.9))
+                      p_obs=0.47, eps_obs=0.053)
+C = cost_params(WEIGHTS, VEHICLE, (-1.6, 1.9), 0.12)
 X = np.array([12.0, 0.4, 0.3, 7.0, -0.2, 0.25, 0.1, 150.0])
 U = np.array([0.3, -800.0])
 
@@ -69,8 +69,6 @@ def test_weights_validation_names_the_field():
         CostWeights(w4=-1.0)
     with pytest.raises(ValueError, match="CostWeights.eps_obs"):
         CostWeights(eps_obs=0.0)
-    with pytest.raises(ValueError, match="CostWeights.dt"):
-        CostWeights(dt=0.0)
     with pytest.raises(ValueError, match="CostWeights.p_yl"):
         CostWeights(p_yl=float("nan"))
 
@@ -80,9 +78,16 @@ def test_cost_params_bounds_come_from_vehicle_and_track_and_are_cached():
     assert (C.delta_min, C.delta_max, C.tau_min, C.tau_max) == (-0.5, 0.5, -1200.0, 600.0)
     assert (C.ddelta_min, C.ddelta_max, C.dtau_min, C.dtau_max) == (-1.0, 1.0, -5000.0, 5000.0)
     assert (C.ego_a, C.ego_b) == VEHICLE.semi_axes
-    assert WEIGHTS.kernel(VEHICLE, (-1.6, 1.9)) is C
+    assert WEIGHTS.kernel(VEHICLE, (-1.6, 1.9), 0.12) is C
     with pytest.raises(ValueError, match="track_bounds"):
         cost_params(WEIGHTS, VEHICLE, (1.0, -1.0))
+
+
+def test_cost_params_dt_is_the_given_horizon_step_or_nan():
+    assert C.dt == 0.12
+    assert math.isnan(WEIGHTS.kernel(VEHICLE, (-1.6, 1.9)).dt)  # the env's: no horizon
+    with pytest.raises(ValueError, match="dt"):
+        cost_params(WEIGHTS, VEHICLE, (-1.6, 1.9), 0.0)
 
 
 def test_state_cost_matches_eq_ga_cost2():

@@ -27,12 +27,15 @@ from planners.kernels.ga import (
 )
 from planners.kernels.planner_model import rollout, tyre_table
 from planners.kernels.population import evaluate_population
+from planners.kernels.problem import ProblemKernelParams
 
 VEHICLE = VehicleParams()
 VP = VEHICLE.kernel()
 TYRE = tyre_table(VP.b, VP.c, VP.e)
-CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
-G = GAConfig().kernel()
+CONFIG = GAConfig()
+CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75), CONFIG.dt)
+G = CONFIG.kernel()
+N = CONFIG.n_steps
 PAPER = G._replace(add_mut=0.0)  # the paper's purely multiplicative mutation
 
 
@@ -42,16 +45,20 @@ def track(make_straight_table):
     return make_straight_table(1000.0, 2001)
 
 
+def problem_on(track):
+    return ProblemKernelParams(track, VP, TYRE, CP, N, CONFIG.model_dt, CONFIG.n_sub)
+
+
 def run_plan(track, x0, seed, obstacles=None, previous=None, g=G):
     obstacles = np.zeros((0, NO)) if obstacles is None else obstacles
     previous = np.zeros(NG) if previous is None else previous
     best = np.empty(NG)
-    states = np.empty((g.n_steps + 1, 8))
-    inputs = np.empty((g.n_steps, 2))
+    states = np.empty((N + 1, 8))
+    inputs = np.empty((N, 2))
     history = np.empty(g.n_gen)
-    cost, n_bad = plan(x0, 8.0, obstacles, previous, g, track, VP, TYRE, CP,
+    cost, n_bad = plan(x0, 8.0, obstacles, previous, g, problem_on(track),
                        np.random.default_rng(seed), best, states, inputs, history,
-                       np.empty((0, g.n_pop, g.n_steps, 2)))
+                       np.empty((0, g.n_pop, N, 2)))
     return cost, n_bad, best, states, inputs, history
 
 
@@ -75,7 +82,7 @@ def test_variational_candidates_scale_b_by_all_nine_combinations():
 def test_initial_population_structure():
     previous = np.array([0.002, 0.3, -10.0, 800.0])
     pop = np.empty((50, NG))
-    initial_population(previous, G, np.random.default_rng(0), pop)
+    initial_population(previous, G, N, np.random.default_rng(0), pop)
     np.testing.assert_array_equal(pop[0], previous)
     expected = np.empty((9, NG))
     variational(previous, G.var, expected)
@@ -134,7 +141,7 @@ def test_mutation_is_eq_ga_prob8():
     genes0 = np.array([0.02, -0.3, 50.0, 700.0])
     g = PAPER._replace(mut_threshold=0.5, mut_range=0.4)
     genes = genes0.copy()
-    mutate(genes, g, np.random.default_rng(3))
+    mutate(genes, g, N, np.random.default_rng(3))
     rng = np.random.default_rng(3)
     expected = genes0.copy()
     n_mutated = 0
@@ -148,9 +155,9 @@ def test_mutation_is_eq_ga_prob8():
 
 def test_mutation_never_moves_zero_genes_unless_additive():
     genes = np.zeros(NG)
-    mutate(genes, PAPER._replace(mut_threshold=0.0), np.random.default_rng(0))
+    mutate(genes, PAPER._replace(mut_threshold=0.0), N, np.random.default_rng(0))
     np.testing.assert_array_equal(genes, 0.0)
-    mutate(genes, PAPER._replace(mut_threshold=0.0, add_mut=0.2), np.random.default_rng(0))
+    mutate(genes, PAPER._replace(mut_threshold=0.0, add_mut=0.2), N, np.random.default_rng(0))
     assert np.all(genes != 0.0)
     assert abs(genes[1]) <= 0.2 * G.lim_u1 and abs(genes[0]) <= 0.2 * G.lim_u1 / 19
 
@@ -163,7 +170,7 @@ def test_next_generation_keeps_the_elite_and_its_variations():
     costs[3] = np.nan
     out = np.empty_like(genes)
     g = G._replace(mut_threshold=1.0)  # beta < 1 always: no mutation
-    next_generation(genes, costs, g, np.random.default_rng(0), out)
+    next_generation(genes, costs, g, N, np.random.default_rng(0), out)
     np.testing.assert_array_equal(out[0], genes[17])
     expected = np.empty((9, NG))
     variational(genes[17], g.var, expected)
@@ -171,7 +178,7 @@ def test_next_generation_keeps_the_elite_and_its_variations():
     # continuous crossover: children lie in the hull of the parents, gene by gene
     assert np.all(out[N_KEPT:] >= genes.min(axis=0)) and np.all(out[N_KEPT:] <= genes.max(axis=0))
     out_mut = np.empty_like(genes)
-    next_generation(genes, costs, G._replace(mut_threshold=0.0), np.random.default_rng(0),
+    next_generation(genes, costs, G._replace(mut_threshold=0.0), N, np.random.default_rng(0),
                     out_mut)
     np.testing.assert_array_equal(out_mut[0], genes[17])  # the elite is spared
     assert np.all(out_mut[1:] != out[1:])
@@ -188,12 +195,12 @@ def test_ga_operators_find_the_optimum_of_a_quadratic_toy_problem():
     genes = np.empty((50, NG))
     scratch = np.empty_like(genes)
     rng = np.random.default_rng(2024)
-    initial_population(np.zeros(NG), g, rng, genes)
+    initial_population(np.zeros(NG), g, N, rng, genes)
     history = []
     for _ in range(60):
         costs = toy_cost(genes, target)
         history.append(costs.min())
-        next_generation(genes, costs, g, rng, scratch)
+        next_generation(genes, costs, g, N, rng, scratch)
         genes, scratch = scratch, genes
     best = genes[np.argmin(toy_cost(genes, target))]
     assert np.all(np.diff(history) <= 0.0)  # elitism
@@ -278,11 +285,11 @@ def test_plan_stays_finite_for_a_non_finite_state(track):
 
 def test_recorded_generations_replay_to_the_plan_history(track):
     x0 = np.array([5.0, 0.4, 0.05, 8.0, 0.0, 0.0, 0.0, 50.0])
-    recorded = np.empty((G.n_gen, G.n_pop, G.n_steps, 2))
+    recorded = np.empty((G.n_gen, G.n_pop, N, 2))
     history = np.empty(G.n_gen)
-    plan(x0, 8.0, np.zeros((0, NO)), np.zeros(NG), G, track, VP, TYRE, CP,
-         np.random.default_rng(5), np.empty(NG), np.empty((G.n_steps + 1, 8)),
-         np.empty((G.n_steps, 2)), history, recorded)
+    plan(x0, 8.0, np.zeros((0, NO)), np.zeros(NG), G, problem_on(track),
+         np.random.default_rng(5), np.empty(NG), np.empty((N + 1, 8)),
+         np.empty((N, 2)), history, recorded)
     costs = np.empty(G.n_pop)
     for gen in range(G.n_gen):
         evaluate_population(x0, recorded[gen], 0, 8.0, np.empty((21, 0, NO)), 0.06, 2, track,

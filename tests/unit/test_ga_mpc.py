@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 from conftest import TableTrack, circle_table, step_info, straight_table
 
-from ga_drive_env.cost import CostWeights
+from ga_drive_env.kernels.cost import trajectory_cost
 from ga_drive_env.vehicle import VehicleParams
 from planners.base import Plan, SupportsPlan
 from planners.context import PolicyContext
 from planners.evaluation.timing import time_plans
 from planners.ga_mpc import GAConfig, GaMpcPolicy, shift_ramp
+from planners.problem import PlanningProblem
 
 NO_OBSTACLES = np.zeros((0, 7))
 
@@ -37,7 +38,7 @@ def policy_on(track, **kw):
     ({"n_gen": 0}, "GAConfig.n_gen"),
     ({"n_steps": 1}, "GAConfig.n_steps"),
     ({"model_dt": 0.05}, "GAConfig.dt"),
-    ({"dt": 0.06, "model_dt": 0.06}, "GAConfig.dt"),
+    ({"dt": 0.0}, "GAConfig.dt"),
     ({"mut_threshold": 1.5}, "GAConfig.mut_threshold"),
     ({"input_limits": (1.0, -5.0)}, "GAConfig.input_limits"),
 ])
@@ -46,10 +47,38 @@ def test_config_validation_names_the_field(kw, field):
         GAConfig(**kw)
 
 
-def test_weights_dt_pairs_with_the_horizon_step():
-    cfg = GAConfig(dt=0.06, model_dt=0.06, weights=CostWeights(dt=0.06))
+def test_the_costs_step_is_the_horizon_step():
+    cfg = GAConfig(dt=0.06, model_dt=0.06, n_steps=30)
     assert cfg.n_sub == 1
     assert GAConfig().n_sub == 2
+    problem = GaMpcPolicy(PolicyContext(track=straight()), cfg).problem
+    assert problem.kernel.cost.dt == 0.06 and problem.dt == 0.06
+    assert (problem.n_steps, problem.kernel.model_dt, problem.kernel.n_sub) == (30, 0.06, 1)
+    np.testing.assert_allclose(problem.t, 0.06 * np.arange(31))
+
+
+def test_problem_with_friction_changes_only_the_models_mu():
+    problem = PlanningProblem.from_context(PolicyContext(track=straight()), GAConfig())
+    assert problem.with_friction(0.7) is problem
+    wet = problem.with_friction(0.3)
+    assert wet.mu == 0.3 and problem.mu == 0.7
+    assert wet.kernel.vehicle == problem.kernel.vehicle._replace(mu=0.3)
+    assert wet.kernel._replace(vehicle=problem.kernel.vehicle) == problem.kernel
+
+
+def test_problem_scores_the_clipped_inputs_rollout_with_the_cost_kernel():
+    problem = PlanningProblem.from_context(PolicyContext(track=straight()), GAConfig())
+    x0 = np.array([0.0, 0.5, 0.0, 8.0, 0.0, 0.0, 0.0, 0.0])
+    inputs = np.tile([3.0, -9000.0], (problem.n_steps, 1))  # beyond both rate bounds
+    predictions = problem.predictions(np.zeros((0, 7)))
+    cost, states = problem.score(x0, inputs, 8.0, predictions)
+    clipped = np.tile([1.0, -5000.0], (problem.n_steps, 1))
+    np.testing.assert_array_equal(states, problem.rollout(x0, clipped))
+    assert cost == trajectory_cost(states, clipped, 8.0, predictions, problem.kernel.track,
+                                   problem.kernel.cost)
+    costs = np.empty(1)
+    problem.evaluate(x0, clipped[None], 8.0, predictions, costs)
+    assert costs[0] == pytest.approx(cost, rel=1e-12)
 
 
 def test_input_limits_may_not_exceed_the_vehicle_bounds():

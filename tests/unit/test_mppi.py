@@ -11,6 +11,7 @@ from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.vehicle import VehicleParams
 from planners.context import PolicyContext
 from planners.kernels.planner_model import tyre_table
+from planners.kernels.problem import ProblemKernelParams
 from planners.mppi import (
     MPPIConfig,
     MppiPolicy,
@@ -25,8 +26,10 @@ from planners.mppi import (
 VEHICLE = VehicleParams()
 VP = VEHICLE.kernel()
 TYRE = tyre_table(VP.b, VP.c, VP.e)
-CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75))
-M = MPPIConfig().kernel()
+CONFIG = MPPIConfig()
+CP = cost_params(CostWeights(), VEHICLE, (-1.75, 1.75), CONFIG.dt)
+M = CONFIG.kernel()
+N = CONFIG.n_steps
 
 
 def straight(length=1000.0, n=2001):
@@ -34,11 +37,12 @@ def straight(length=1000.0, n=2001):
 
 
 def run_plan(x0, seed, m=M, nominal=None):
-    nominal = np.zeros((m.n_steps, 2)) if nominal is None else nominal.copy()
-    states = np.empty((m.n_steps + 1, 8))
+    nominal = np.zeros((N, 2)) if nominal is None else nominal.copy()
+    states = np.empty((N + 1, 8))
     history = np.empty(m.n_iter)
-    cost, n_bad = mppi_plan(x0, 8.0, np.zeros((0, NO)), nominal, m, straight(), VP, TYRE,
-                            CP, np.random.default_rng(seed), states, history)
+    problem = ProblemKernelParams(straight(), VP, TYRE, CP, N, CONFIG.model_dt, CONFIG.n_sub)
+    cost, n_bad = mppi_plan(x0, 8.0, np.zeros((0, NO)), nominal, m, problem,
+                            np.random.default_rng(seed), states, history)
     return cost, n_bad, nominal, states
 
 
@@ -68,12 +72,12 @@ def test_control_term_is_u_sigma_inverse_eps_of_the_ar1_covariance(rho):
 
 def test_correlated_noise_has_the_stated_variance_and_lag_one_correlation():
     m = MPPIConfig(noise_correlation=0.8, n_samples=20001).kernel()
-    noise = np.empty((m.n_samples, m.n_steps, 2))
+    noise = np.empty((m.n_samples, N, 2))
     draw_noise(m, np.random.default_rng(0), noise)
     assert np.all(noise[0] == 0.0)
     eps = noise[1:]
     for j, sigma in enumerate((0.3, 1500.0)):
-        assert np.std(eps[:, :, j], axis=0) == pytest.approx(np.full(m.n_steps, sigma), rel=0.03)
+        assert np.std(eps[:, :, j], axis=0) == pytest.approx(np.full(N, sigma), rel=0.03)
         lag1 = np.mean(eps[:, 1:, j] * eps[:, :-1, j]) / sigma ** 2
         assert lag1 == pytest.approx(0.8, abs=0.02)
         lag5 = np.mean(eps[:, 5:, j] * eps[:, :-5, j]) / sigma ** 2

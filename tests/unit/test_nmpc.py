@@ -90,7 +90,7 @@ def test_model_reproduces_planner_rollout(urban_lap, v):
 
 def test_stage_cost_matches_kernel_without_obstacles(urban_lap):
     vehicle = VehicleParams()
-    c = CostWeights().kernel(vehicle, (urban_lap.bound_low, urban_lap.bound_high))
+    c = CostWeights().kernel(vehicle, (urban_lap.bound_low, urban_lap.bound_high), 0.12)
     x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
     v_ref = 8.0
     stage = ca.Function("l", [x, u], [stage_terms(x, u, v_ref, 0.0, [], c, terminal=False)])
@@ -128,7 +128,7 @@ def test_ipopt_matches_large_ga_on_a_straight(straight_context):
     """Steady on a straight: both at the optimum, within 0.1 %."""
     x0 = start_state(straight_context.track, 100.0, 8.0)
     nmpc = NmpcPolicy(straight_context)
-    sol = nmpc.problem.solve(x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)))
+    sol = nmpc.solver.solve(x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)))
     ga = GaMpcPolicy(straight_context, GAConfig(n_pop=200, n_gen=40))
     ga.reset(seed=0)
     plan = ga.plan(x0, NO_OBSTACLES, 8.0)
@@ -142,8 +142,8 @@ def test_ramp_optimum_bounds_large_ga_on_a_straight(straight_context):
     """Off-centre on a straight: free optimum <= ramp optimum <= GA, GA within 5 % of ramps."""
     x0 = start_state(straight_context.track, 100.0, 8.0, y=0.8)
     nmpc = NmpcPolicy(straight_context)
-    free = nmpc.problem.solve(x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)))
-    ramp = nmpc.problem.solve(x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)), ramp=True)
+    free = nmpc.solver.solve(x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)))
+    ramp = nmpc.solver.solve(x0, NO_OBSTACLES, 8.0, np.zeros((20, NU)), ramp=True)
     ga = GaMpcPolicy(straight_context, GAConfig(n_pop=200, n_gen=40))
     ga.reset(seed=0)
     plan = ga.plan(x0, NO_OBSTACLES, 8.0)
