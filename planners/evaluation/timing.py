@@ -98,8 +98,8 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
     if n_threads is not None:
         numba.set_num_threads(n_threads)
     try:
-        timer = _time_ga if planner == "ga-mpc" else _time_mppi
-        total, rollout_s, n_rollouts = timer(context, x0, obstacles, n_plans, repeats, seed)
+        total, rollout_s, n_rollouts = _time_plans(planner, context, x0, obstacles, n_plans,
+                                                   repeats, seed)
         used = numba.get_num_threads()
     finally:
         numba.set_num_threads(previous_threads)
@@ -109,56 +109,46 @@ def time_plans(planner: str = "ga-mpc", *, n_plans: int = 200, n_threads: int | 
                       n_rollouts=n_rollouts, v=v)
 
 
-def _time_ga(context, x0, obstacles, n_plans, repeats, seed):
-    policy = GaMpcPolicy(context)
+def _time_plans(planner, context, x0, obstacles, n_plans, repeats, seed):
+    """(plan time, rollout time [s], rollouts per plan) of one planner from ``x0``."""
+    policy = (GaMpcPolicy if planner == "ga-mpc" else MppiPolicy)(context)
     policy.reset(seed=seed)
-    cfg, problem = policy.config, policy.problem
+    problem = policy.problem
     v_ref = float(x0[IX_VX])
 
     def one_plan():
         policy.plan(x0, obstacles, v_ref)  # warm-started by the previous plan, as in closed loop
 
     one_plan()  # compile and warm up
-    # the generations of one real plan, replayed to time their evaluations alone
-    generations = np.empty((cfg.n_gen, cfg.n_pop, cfg.n_steps, NU))
-    policy.plan(x0, obstacles, v_ref, recorded=generations)
+    batches, n_rollouts = _evaluated_inputs(policy, x0, obstacles, v_ref, seed)
     predictions = problem.predictions(obstacles)
-    costs = np.empty(cfg.n_pop)
+    costs = np.empty(batches[0][1].shape[0])
 
     def evaluations():
-        for gen in range(cfg.n_gen):
-            problem.evaluate(x0, generations[gen], v_ref, predictions, costs,
-                             first=0 if gen == 0 else 1)
+        for first, inputs in batches:
+            problem.evaluate(x0, inputs, v_ref, predictions, costs, first=first)
 
     evaluations()
     total = _best_of(one_plan, n_plans, repeats)
     rollout_s = _best_of(evaluations, n_plans, repeats)
-    return total, min(rollout_s, total), cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1)
+    return total, min(rollout_s, total), n_rollouts
 
 
-def _time_mppi(context, x0, obstacles, n_plans, repeats, seed):
-    policy = MppiPolicy(context)
-    policy.reset(seed=seed)
-    cfg, problem = policy.config, policy.problem
-    v_ref = float(x0[IX_VX])
+def _evaluated_inputs(policy, x0, obstacles, v_ref, seed):
+    """The evaluations of one plan as ``[(first, inputs (P, N, NU)), ...]``, and its rollouts.
 
-    def one_plan():
-        policy.plan(x0, obstacles, v_ref)
-
+    GA-MPC: the generations of one real plan, replayed (the elite's cost carries over after
+    the first). MPPI: its iterations of normal samples of its noise's size.
+    """
+    cfg = policy.config
+    if isinstance(policy, GaMpcPolicy):
+        generations = np.empty((cfg.n_gen, cfg.n_pop, cfg.n_steps, NU))
+        policy.plan(x0, obstacles, v_ref, recorded=generations)
+        return ([(0 if gen == 0 else 1, generations[gen]) for gen in range(cfg.n_gen)],
+                cfg.n_pop + (cfg.n_gen - 1) * (cfg.n_pop - 1))
     samples = np.random.default_rng(seed).normal(size=(cfg.n_samples, cfg.n_steps, NU))
     samples *= np.array(cfg.sigma)
-    predictions = problem.predictions(obstacles)
-    costs = np.empty(cfg.n_samples)
-
-    def evaluations():
-        for _ in range(cfg.n_iter):
-            problem.evaluate(x0, samples, v_ref, predictions, costs)
-
-    one_plan()
-    evaluations()
-    total = _best_of(one_plan, n_plans, repeats)
-    rollout_s = _best_of(evaluations, n_plans, repeats)
-    return total, min(rollout_s, total), cfg.n_samples * cfg.n_iter
+    return [(0, samples)] * cfg.n_iter, cfg.n_samples * cfg.n_iter
 
 
 def _burn() -> None:  # pragma: no cover - runs in the burner processes until terminated
