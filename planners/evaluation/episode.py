@@ -24,7 +24,8 @@ from ga_drive_env.scenarios import get_scenario
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
 from planners.evaluation.metrics import episode_metrics
-from planners.evaluation.pool import JobResults, run_jobs
+from planners.evaluation.jobs import JobResults
+from planners.evaluation.pool import run_jobs
 from planners.registry import make_policy, validate_policy_name
 
 

@@ -7,8 +7,8 @@ a training run), so one thread is the default there too; ``threads`` sets anothe
 Results do not depend on the backend, the worker count or the thread count: every episode
 is seeded and built from scratch, and a plan is identical for any thread count.
 
-Failures: a job that raises is recorded as a :class:`JobFailure` naming its label (its
-configuration) and does not stop the others. A pool worker that dies (killed, out of
+Failures: a job that raises is recorded as a :class:`~planners.evaluation.jobs.JobFailure`
+naming its label (its configuration) and does not stop the others. A pool worker that dies (killed, out of
 memory) breaks the pool; the unfinished jobs then run again in a new pool, up to
 :data:`POOL_RETRIES` times. Ray retries a task whose worker died itself
 (:mod:`planners.evaluation.ray_backend`); neither backend retries a job that raised.
@@ -24,28 +24,24 @@ import multiprocessing
 import os
 import signal
 import time
-import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
 
 import numba
 from tqdm.auto import tqdm
 
+from planners.evaluation.jobs import (
+    DEFAULT_THREADS,
+    JobResults,
+    JobSink,
+    set_numba_threads,
+)
+
 BACKENDS = ("pool", "ray")
 """Backends of :func:`run_jobs`: ``"pool"`` (this process or a spawn pool) and ``"ray"``."""
-DEFAULT_THREADS = 1
-"""numba threads per job when none are asked for (see the module docstring)."""
 POOL_RETRIES = 2
 """New pools started for the unfinished jobs after a worker died."""
-
-
-def set_numba_threads(threads: int) -> int:
-    """Set this process's numba threads (capped at numba's maximum); returns the old count."""
-    previous = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-    return previous
 
 
 def _worker_init(threads: int = DEFAULT_THREADS) -> None:
@@ -89,81 +85,6 @@ def check_backend(backend: str, threads: int | None = None) -> None:
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                 or threads < 1):
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
-
-
-@dataclass(frozen=True)
-class JobFailure:
-    """A job that raised (or whose worker died for good): its index, label and error."""
-
-    index: int
-    """Position of the job in the ``jobs`` given to :func:`run_jobs`."""
-    label: str
-    """The job's label: its configuration."""
-    error: str
-    """One line: exception type and message."""
-    traceback: str
-    """The full traceback (from the worker when it ran there)."""
-
-    def __str__(self) -> str:
-        return f"{self.label}: {self.error}"
-
-
-def job_failure(index: int, label: str, err: BaseException, details: str | None = None
-                ) -> JobFailure:
-    """A :class:`JobFailure` of ``err``; ``details`` replaces its formatted traceback."""
-    first = str(err).strip().splitlines()
-    error = f"{type(err).__name__}: {first[0]}" if first else type(err).__name__
-    text = details if details is not None else "".join(traceback.format_exception(err))
-    return JobFailure(index, label, error, text)
-
-
-class JobResults(list):
-    """Results of :func:`run_jobs` in job order.
-
-    Attributes:
-        interrupted: Ctrl-C cut the run short.
-        failures: the jobs that failed, in job order.
-        indices: the job index of each result.
-    """
-
-    def __init__(self, results=(), interrupted: bool = False,
-                 failures: Sequence[JobFailure] = (), indices: Sequence[int] | None = None
-                 ) -> None:
-        super().__init__(results)
-        self.interrupted = interrupted
-        self.failures = sorted(failures, key=lambda f: f.index)
-        self.indices = list(range(len(self))) if indices is None else list(indices)
-
-
-class JobSink:
-    """Collects finished and failed jobs of a run, updates the bar, calls ``on_result``."""
-
-    def __init__(self, labels: Sequence[str], bar: tqdm,
-                 on_result: Callable[[int, object], None] | None = None) -> None:
-        self.labels = list(labels)
-        self.bar = bar
-        self.on_result = on_result
-        self.done: dict[int, object] = {}
-        self.failures: dict[int, JobFailure] = {}
-
-    def finish(self, index: int, result: object) -> None:
-        """Job ``index`` returned ``result``."""
-        self.done[index] = result
-        self.bar.update()
-        if self.on_result is not None:
-            self.on_result(index, result)
-
-    def fail(self, index: int, err: BaseException, details: str | None = None) -> None:
-        """Job ``index`` failed with ``err`` (``details``: its traceback text, if not err's)."""
-        self.failures[index] = job_failure(index, self.labels[index], err, details)
-        self.bar.update()
-        self.bar.set_postfix_str(f"{len(self.failures)} failed", refresh=False)
-
-    def results(self, interrupted: bool) -> JobResults:
-        """What was collected, in job order."""
-        order = sorted(self.done)
-        return JobResults([self.done[i] for i in order], interrupted,
-                          list(self.failures.values()), order)
 
 
 def run_jobs(fn: Callable, jobs: Sequence[tuple], workers: int, labels: Sequence[str],

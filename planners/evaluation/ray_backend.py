@@ -31,10 +31,9 @@ import os
 import socket
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
-if TYPE_CHECKING:
-    from planners.evaluation.pool import JobSink
+from planners.evaluation.jobs import JobSink, set_numba_threads
 
 INSTALL_HINT = ("the ray backend needs the 'ray' extra: pip install -e '.[ray]' "
                 "(or pip install 'ray>=2.9')")
@@ -148,8 +147,6 @@ def _describe(ray, started: bool) -> RaySession:
 
 def _run_task(fn: Callable, threads: int, job: tuple):
     """The body of every task: ``fn(*job)`` with ``threads`` numba threads."""
-    from planners.evaluation.pool import set_numba_threads
-
     set_numba_threads(threads)
     return fn(*job)
 
@@ -161,7 +158,7 @@ def run_tasks(fn: Callable, jobs: Sequence[tuple], sink: JobSink, workers: int, 
     Args:
         fn: a module-level function, importable on the Ray workers.
         jobs: argument tuples.
-        sink: collects results and failures (:class:`planners.evaluation.pool.JobSink`).
+        sink: collects results and failures (:class:`planners.evaluation.jobs.JobSink`).
         workers: tasks running at once at most (also the CPUs of a local Ray started here);
             when the Ray has no more CPUs than that, as many more wait queued in Ray.
         threads: CPUs reserved by, and numba threads of, each task.

@@ -23,7 +23,8 @@ import pytest
 from planners.cli import evaluate as cli
 from planners.evaluation import episode
 from planners.evaluation.episode import EpisodeSpec, run_spec
-from planners.evaluation.pool import JobResults, numba_cache_is_cold, run_jobs
+from planners.evaluation.jobs import JobResults
+from planners.evaluation.pool import numba_cache_is_cold, run_jobs
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--policy", "pure-pursuit", "--scenario", "lap", "--v-ref", "8", "--time-limit", "1",
