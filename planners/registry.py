@@ -13,6 +13,15 @@ A policy string is ``NAME`` or ``NAME:ARG``, split at the first colon:
   ``ga-mpc-adaptive:load_gate=0.2,n_pop=100``.
 * ``ppo``: the shipped PPO model; ``ppo:PATH`` / ``sac:PATH``: any SB3 zip. ``ARG`` is the
   path, verbatim (it may contain ``:``, ``=`` and ``,``). SB3 policies take no options.
+* a policy of another package, registered under its name in the entry-point group
+  :data:`ENTRY_POINT_GROUP` (``NAME`` or ``NAME:field=value,...``), or named by where it is,
+  ``MODULE:FACTORY`` or ``MODULE:FACTORY:field=value,...`` (``MODULE`` a dotted module path,
+  ``FACTORY`` an attribute of it). Either one is a :class:`PolicyEntry` (options checked
+  against its config dataclass, as for ours) or a plain factory ``factory(context,
+  **options) -> Policy`` (options checked against its signature, values as the factory takes
+  them). It is looked up again in each worker process or Ray task, so it must be importable
+  there too (installed, or on ``PYTHONPATH``); docs/extending.md §2. A name of ours is never
+  replaced by an entry point of the same name.
 
 A value is read as a bool (``true`` / ``false``, any case), else an int (``100``), else a
 float (``0.8``, ``1e-3``), else a string. Its type is then checked against the field's
@@ -29,17 +38,24 @@ names), so runs with different options stay apart.
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import inspect
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from importlib.metadata import EntryPoint, entry_points
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from planners.base import Policy
 from planners.context import PolicyContext
+from planners.extras import missing_extra
 
 RL_ALGORITHMS = ("ppo", "sac")
+"""SB3 algorithms of ``ALGORITHM:PATH`` policy strings."""
+ENTRY_POINT_GROUP = "ga_drive.policies"
+"""Entry-point group in which other packages register policies by name."""
 OptionValue = bool | int | float | str
 
 
@@ -126,8 +142,15 @@ class PolicyEntry(NamedTuple):
 
     build: Callable[[PolicyContext, Any], Policy]
     """Factory ``(context, config)``; ``config`` is None for policies without options."""
-    config_class: Callable[[], type] | None
+    config_class: Callable[[], type] | None = None
     """Returns the options dataclass (imported lazily), or None: the policy takes none."""
+
+
+class KeywordFactory(NamedTuple):
+    """A plain factory of another package, ``factory(context, **options) -> Policy``."""
+
+    factory: Callable[..., Policy]
+    """Called with the context and the policy string's options as keywords."""
 
 
 POLICIES: dict[str, PolicyEntry] = {
@@ -159,9 +182,21 @@ class PolicySpec:
         return f"{self.name}:{','.join(items)}"
 
 
+def plugin_entry_points() -> dict[str, EntryPoint]:
+    """Policies of other packages, by name: the entry points of :data:`ENTRY_POINT_GROUP`.
+
+    Names of ours (:data:`POLICIES`, :data:`RL_ALGORITHMS`) are left out: ours are used.
+    """
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)
+            if ep.name not in POLICIES and ep.name not in RL_ALGORITHMS}
+
+
 def policy_names() -> list[str]:
-    """Names accepted by :func:`make_policy` (plus ``ppo:PATH`` and ``sac:PATH``)."""
-    return [*POLICIES, *(f"{a}:PATH" for a in RL_ALGORITHMS)]
+    """Names accepted by :func:`make_policy`: ours, other packages', ``ppo:PATH``, ``sac:PATH``.
+
+    ``MODULE:FACTORY`` is accepted too (module docstring).
+    """
+    return [*POLICIES, *plugin_entry_points(), *(f"{a}:PATH" for a in RL_ALGORITHMS)]
 
 
 def _parse_value(text: str) -> OptionValue:
@@ -175,25 +210,11 @@ def _parse_value(text: str) -> OptionValue:
     return text
 
 
-def parse_policy_spec(text: str) -> PolicySpec:
-    """Split a policy string (grammar in the module docstring) into a :class:`PolicySpec`.
+def _is_dotted_name(text: str) -> bool:
+    return bool(text) and all(part.isidentifier() for part in text.split("."))
 
-    Checks the grammar and the name, not the options (see :func:`policy_config`).
 
-    Raises:
-        ValueError: naming the allowed policies, or the malformed option.
-    """
-    name, sep, arg = text.partition(":")
-    if name in RL_ALGORITHMS and sep:
-        if not arg:
-            raise ValueError(f"policy {text!r}: {name}:PATH needs the path of an SB3 zip")
-        return PolicySpec(name, path=arg)
-    if name not in POLICIES:
-        raise ValueError(f"policy must be one of {policy_names()}, got {text!r}")
-    if not sep:
-        return PolicySpec(name)
-    if POLICIES[name].config_class is None:
-        raise ValueError(f"policy {name!r} takes no options, got {text!r}")
+def _parse_options(text: str, name: str, arg: str) -> dict[str, OptionValue]:
     options: dict[str, OptionValue] = {}
     for item in arg.split(","):
         key, eq, value = (part.strip() for part in item.partition("="))
@@ -203,7 +224,71 @@ def parse_policy_spec(text: str) -> PolicySpec:
         if key in options:
             raise ValueError(f"policy {text!r}: option {key!r} is given twice")
         options[key] = _parse_value(value)
-    return PolicySpec(name, options=options)
+    return options
+
+
+def parse_policy_spec(text: str) -> PolicySpec:
+    """Split a policy string (grammar in the module docstring) into a :class:`PolicySpec`.
+
+    Checks the grammar and the name (a ``MODULE:FACTORY`` is imported), not the options (see
+    :func:`policy_config`).
+
+    Raises:
+        ValueError: naming the allowed policies, or the malformed option.
+    """
+    name, sep, arg = text.partition(":")
+    if name in RL_ALGORITHMS and sep:
+        if not arg:
+            raise ValueError(f"policy {text!r}: {name}:PATH needs the path of an SB3 zip")
+        return PolicySpec(name, path=arg)
+    if name not in POLICIES and name not in plugin_entry_points():
+        attribute, sep_options, options = arg.partition(":")
+        if not (sep and _is_dotted_name(name) and _is_dotted_name(attribute)):
+            raise ValueError(f"policy must be one of {policy_names()} or MODULE:FACTORY, "
+                             f"got {text!r}")
+        name, sep, arg = f"{name}:{attribute}", sep_options, options
+    if not sep:
+        return PolicySpec(name)
+    if name in POLICIES and POLICIES[name].config_class is None:
+        raise ValueError(f"policy {name!r} takes no options, got {text!r}")
+    return PolicySpec(name, options=_parse_options(text, name, arg))
+
+
+def policy_entry(name: str) -> PolicyEntry | KeywordFactory:
+    """How to build the policy ``name``: ours, an entry point's or ``MODULE:FACTORY``'s.
+
+    Raises:
+        ValueError: the entry point or module cannot be loaded, or holds neither a
+            :class:`PolicyEntry` nor a callable.
+    """
+    if name in POLICIES:
+        return POLICIES[name]
+    plugins = plugin_entry_points()
+    if name in plugins:
+        where = f"entry point {name!r} ({plugins[name].value})"
+        load = plugins[name].load
+    elif ":" in name:
+        module, _, attribute = name.partition(":")
+        where = f"policy {name!r}"
+
+        def load():
+            found = importlib.import_module(module)
+            for part in attribute.split("."):
+                found = getattr(found, part)
+            return found
+    else:
+        raise ValueError(f"policy must be one of {policy_names()} or MODULE:FACTORY, "
+                         f"got {name!r}")
+    try:
+        found = load()
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"{where} cannot be loaded: {type(err).__name__}: {err}") from None
+    if isinstance(found, PolicyEntry):
+        return found
+    if callable(found):
+        return KeywordFactory(found)
+    raise ValueError(f"{where} must be a planners.registry.PolicyEntry or a factory "
+                     f"(context, **options) -> Policy, got {found!r}")
 
 
 def _type_name(hint: Any) -> str:
@@ -236,16 +321,21 @@ def policy_config(text: str | PolicySpec, **options: Any) -> Any:
     """The config dataclass of a policy string plus ``options``; None for SB3 policies.
 
     ``options`` (Python values) join those of the string; naming one in both is an error.
+    For a plain factory of another package (:class:`KeywordFactory`) the config is the dict
+    of keywords it is called with, checked against its signature.
 
     Raises:
         ValueError: naming the policy and the option (unknown field, wrong type, given twice),
             or the dataclass's own error for a value out of range.
     """
     spec = text if isinstance(text, PolicySpec) else parse_policy_spec(text)
-    entry = POLICIES.get(spec.name)
+    entry = None if spec.path is not None else policy_entry(spec.name)
+    if isinstance(entry, KeywordFactory):
+        return _factory_options(spec, entry.factory, options)
     if entry is None or entry.config_class is None:
-        if options:
-            raise ValueError(f"policy {str(spec)!r} takes no options, got {sorted(options)}")
+        if options or spec.options:
+            raise ValueError(f"policy {str(spec)!r} takes no options, got "
+                             f"{sorted({**spec.options, **options})}")
         return None
     cls = entry.config_class()
     allowed = [f.name for f in dataclasses.fields(cls) if f.init]
@@ -262,6 +352,27 @@ def policy_config(text: str | PolicySpec, **options: Any) -> Any:
     return cls(**values)
 
 
+def _factory_options(spec: PolicySpec, factory: Callable, options: Mapping[str, Any]) -> dict:
+    """The keywords of a :class:`KeywordFactory` call, checked against its signature."""
+    values = dict(spec.options)
+    for key, value in options.items():
+        if key in values:
+            raise ValueError(f"policy {str(spec)!r}: option {key!r} is given twice")
+        values[key] = value
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):  # a builtin without a signature: the call checks
+        return values
+    try:
+        signature.bind(None, **values)
+    except TypeError as err:
+        allowed = [p.name for p in list(signature.parameters.values())[1:]
+                   if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+        raise ValueError(f"policy {spec.name!r} does not take these options ({err}); "
+                         f"allowed: {', '.join(allowed) or 'none'}") from None
+    return values
+
+
 def validate_policy_name(name: str) -> PolicySpec:
     """Parse ``name`` and build its config, so bad names and options fail before any episode.
 
@@ -273,6 +384,31 @@ def validate_policy_name(name: str) -> PolicySpec:
     return spec
 
 
+def check_buildable(name: str) -> None:
+    """ValueError unless the policy ``name`` can be built here, beyond its string and options.
+
+    SB3 policies (``ppo``, ``ppo:PATH``, ``sac:PATH``) need the ``rl`` extra and a readable
+    model file of their algorithm; the others need nothing more than
+    :func:`validate_policy_name` checks.
+    """
+    spec = parse_policy_spec(name)
+    if spec.name not in RL_ALGORITHMS:
+        return
+    missing = missing_extra("rl", f"policy {name!r}")
+    if missing:
+        raise ValueError(missing)
+    from planners.rl.model_file import read_metadata
+    from planners.rl.policy import shipped_model_path
+
+    try:
+        meta = read_metadata(spec.path or shipped_model_path())
+    except ValueError as err:  # naming the file: missing, not a model file, ...
+        raise ValueError(f"policy {name!r}: {err}") from None
+    if meta.algorithm != spec.name:
+        raise ValueError(f"policy {name!r}: the file holds a {meta.algorithm} policy; use "
+                         f"{meta.algorithm}:{spec.path}")
+
+
 def make_policy(name: str, context: PolicyContext, **options: Any) -> Policy:
     """Build the policy of the string ``name`` (with ``options``) from what the env makes public.
 
@@ -282,7 +418,10 @@ def make_policy(name: str, context: PolicyContext, **options: Any) -> Policy:
     spec = parse_policy_spec(name)
     config = policy_config(spec, **options)
     if spec.path is None:
-        return POLICIES[spec.name].build(context, config)
+        entry = policy_entry(spec.name)
+        if isinstance(entry, KeywordFactory):
+            return entry.factory(context, **config)
+        return entry.build(context, config)
     from planners.rl.policy import Sb3Policy
 
     return Sb3Policy.load(spec.path, context, algorithm=spec.name)

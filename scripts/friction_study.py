@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ga_drive_env.tracks.track import Track
-from planners.cli.evaluate import check_sweep
 from planners.evaluation.friction_study import (
     FrictionStudyConfig,
     run_study,
@@ -66,8 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      seeds=tuple(args.seeds), time_limit=args.time_limit,
                                      workers=args.workers,
                                      extra={"command": command, "machine": machine_line()})
-        for _, sweep in config.sweeps():
-            check_sweep(sweep)  # what an episode would reject, before the first one runs
+        config.sweeps()  # each EvalConfig checks what an episode would reject
     except (TypeError, ValueError) as err:
         parser.error(str(err))
     try:

@@ -32,8 +32,6 @@ from pathlib import Path
 
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.tracks.track import Track
-from planners.cli.common import missing_modules
-from planners.cli.evaluate import check_seeds, check_sweep
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
@@ -51,6 +49,7 @@ from planners.evaluation.results_doc import (
     results_markdown,
     write_results_doc,
 )
+from planners.extras import missing_modules
 
 
 def available_policies() -> tuple[str, ...]:
@@ -177,12 +176,10 @@ def sweep_config(args: argparse.Namespace) -> EvalConfig:
         from planners.evaluation.ray_backend import INSTALL_HINT
 
         raise ValueError(INSTALL_HINT)
-    check_seeds(args.seeds)
     policies = tuple(args.policy) if args.policy else available_policies()
     config = EvalConfig(policies=policies, scenarios=tuple(args.scenario or SCENARIO_NAMES),
                         v_refs=tuple(args.v_ref) if args.v_ref else None,
                         seeds=tuple(args.seeds), workers=args.workers)
-    check_sweep(config)
     return config
 
 

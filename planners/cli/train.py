@@ -10,14 +10,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from planners.cli.common import RL_EXTRA_HINT, missing_modules
+from planners.errors import ConfigError
 from planners.evaluation.pool import BACKENDS, worker_count
+from planners.evaluation.sweep import RunOptions
+from planners.extras import missing_extra
 from planners.rl.train import TrainConfig
 
 
@@ -77,47 +78,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(str(err))
     if args.seeds is not None and len(set(args.seeds)) != len(args.seeds):
         p.error(f"--seeds must be distinct (one folder per seed), got {args.seeds}")
-    if args.workers is not None and args.workers < 1:
-        p.error(f"--workers must be >= 1, got {args.workers}")
-    if args.backend != "ray" and args.ray_address:
-        p.error("--ray-address only applies to --backend ray")
+    try:
+        options = RunOptions(workers=args.workers, backend=args.backend,
+                             ray_address=args.ray_address, progress=not args.quiet)
+    except ConfigError as err:
+        p.error(err.named(f"--{err.field.replace('_', '-')}"))
     if Path(args.out).exists() and not args.overwrite:
         p.error(f"--out {args.out} exists; choose a new folder or pass --overwrite")
-    missing = missing_modules(("torch", "stable_baselines3"))
+    missing = missing_extra("rl", "ga-drive-train")
     if missing:
-        p.exit(2, f"ga-drive-train needs the 'rl' extra ({', '.join(missing)} missing): "
-                  f"{RL_EXTRA_HINT}\n")
-    if args.backend == "ray" and missing_modules(("ray",)):
-        from planners.evaluation.ray_backend import INSTALL_HINT
-
-        p.exit(2, f"ga-drive-train: {INSTALL_HINT}\n")
+        p.exit(2, f"{missing}\n")
     try:
-        return run(args, runs)
+        return run(args, options, runs)
     except KeyboardInterrupt:  # outside the runs (Ray start-up, the summary)
         print("interrupted", file=sys.stderr)
         return 130
 
 
-def run(args: argparse.Namespace, runs: Sequence[TrainConfig]) -> int:
+def run(args: argparse.Namespace, options: RunOptions, runs: Sequence[TrainConfig]) -> int:
     """Train the runs, print each one's result, the failures and the seeds' summary."""
     from planners.rl.study import seed_summary, train_runs
 
-    workers = args.workers
-    if args.backend == "pool":
-        workers = workers or 1
+    workers = options.sweep_workers(len(runs))
+    if options.backend == "pool":
         used = worker_count(workers, len(runs))
         print(f"training {len(runs)} run{'s' if len(runs) > 1 else ''} "
               f"{'in this process' if used == 1 else f'in {used} worker processes'}"
               + ("" if used == workers else
                  f" (--workers {workers} capped at min(runs, cores) = {used})"),
               file=sys.stderr)
-    elif workers is None:
-        from planners.evaluation.ray_backend import resolve_address
-
-        workers = len(runs) if resolve_address(args.ray_address) else (os.cpu_count() or 1)
     try:
-        results = train_runs(runs, workers=workers, progress=not args.quiet,
-                             backend=args.backend, ray_address=args.ray_address)
+        results = train_runs(runs, workers=workers, progress=options.progress,
+                             backend=options.backend, ray_address=options.ray_address)
     except ConnectionError as err:  # Ray: no cluster at the address
         print(f"ga-drive-train: error: {err}", file=sys.stderr)
         return 2

@@ -1,9 +1,11 @@
 """The one loop every policy goes through, and the paper's experiments over policies.
 
 ``run_episode`` drives one env episode with one policy and records what the metrics and the
-figures need; ``evaluate`` expands an :class:`EvalConfig` into episodes and runs them,
-serially or in a process pool (same results either way: every episode is seeded and built
-from scratch in its worker).
+figures need. An :class:`EpisodeSpec` names one episode and the env it runs in (ours, or a
+highway-env scene through :class:`~ga_drive_env.highway.env.HighwayBridgeEnv`); ``run_spec``
+builds both from it. ``evaluate`` runs the episodes of a sweep (an :class:`EvalConfig`, or
+:class:`~planners.evaluation.highway.HighwayEvalConfig`), serially, in a process pool or on
+Ray (same results: every episode is seeded and built from scratch in its worker).
 """
 
 from __future__ import annotations
@@ -12,21 +14,28 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import gymnasium as gym
 import numpy as np
 
 from ga_drive_env import ENV_ID
+from ga_drive_env.config import EnvConfig
 from ga_drive_env.friction import FrictionPatch, FrictionProfile
-from ga_drive_env.highway.bridge import ENV_PREFIX
+from ga_drive_env.highway.bridge import ENV_PREFIX, BridgeConfig
 from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.scenarios import get_scenario
+from ga_drive_env.tracks.track import load_track
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
-from planners.evaluation.metrics import episode_metrics
+from planners.errors import ConfigError
 from planners.evaluation.jobs import JobResults
+from planners.evaluation.metrics import episode_metrics
 from planners.evaluation.pool import run_jobs
-from planners.registry import make_policy, validate_policy_name
+from planners.registry import check_buildable, make_policy, validate_policy_name
+
+MAX_SEED = 2**32 - 1
+"""Largest seed numpy's generators take."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +51,16 @@ class EpisodeSpec:
     time_limit: float | None = None
     friction_patches: tuple[FrictionPatch, ...] | None = None
     """Patches of other friction on a road of friction ``mu`` (None: the scenario's)."""
+    bridge: BridgeConfig | None = None
+    """The highway-env scene the episode runs in (a
+    :class:`~ga_drive_env.highway.env.HighwayBridgeEnv`; ``scenario``, ``v_ref`` and
+    ``time_limit`` then repeat its id, speed and duration); None: ``GaDrive/UrbanLap-v0``."""
+
+    def make_env(self, render_mode: str | None = None) -> gym.Env:
+        """The episode's env, built afresh: the bridge's scene, else ours (:meth:`env_kwargs`)."""
+        if self.bridge is not None:
+            return HighwayBridgeEnv(self.bridge)
+        return gym.make(ENV_ID, render_mode=render_mode, **self.env_kwargs())
 
     def env_kwargs(self) -> dict:
         """Keywords for ``gym.make``."""
@@ -161,11 +180,16 @@ def default_spec(env: gym.Env, policy: str, seed: int) -> EpisodeSpec:
     """The spec of an episode of ``env`` run without one (highway-env: its id, mu NaN)."""
     base = env.unwrapped
     if isinstance(base, HighwayBridgeEnv):
-        cfg = base.config
-        return EpisodeSpec(policy=policy, scenario=cfg.env_id, v_ref=cfg.v_ref, mu=math.nan,
-                           seed=seed, track=f"{ENV_PREFIX}{cfg.env_id}", time_limit=cfg.duration)
+        return bridge_spec(policy, seed, base.config)
     return EpisodeSpec(policy=policy, scenario=base.scenario.name, v_ref=base.v_ref,
                        mu=base.mu, seed=seed)
+
+
+def bridge_spec(policy: str, seed: int, bridge: BridgeConfig) -> EpisodeSpec:
+    """The spec of an episode of the highway-env scene ``bridge`` (mu NaN: not ours)."""
+    return EpisodeSpec(policy=policy, scenario=bridge.env_id, v_ref=bridge.v_ref, mu=math.nan,
+                       seed=seed, track=f"{ENV_PREFIX}{bridge.env_id}",
+                       time_limit=bridge.duration, bridge=bridge)
 
 
 def obstacle_names(env: gym.Env) -> tuple[str, ...]:
@@ -176,14 +200,61 @@ def obstacle_names(env: gym.Env) -> tuple[str, ...]:
     return tuple(o.name for o in base.scenario.obstacles)
 
 
+def bridge_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
+    """What an episode on a highway-env scene adds to its metrics (``HIGHWAY_COLUMNS`` of
+    :mod:`planners.evaluation.highway`, ``completed`` and ``off_road`` by highway-env's rules).
+
+    ``completed``: the whole duration driven; ``off_road``: the CoG left the road;
+    ``highway_off_road_steps``: steps where highway-env's own ``on_road`` is False;
+    ``highway_step_ms``: mean highway-env step time [ms]; ``laps``: laps driven [-].
+    """
+    steps = len(result.inputs)
+    return {"completed": result.termination == "time_limit",
+            "off_road": result.termination == "off_road",
+            "highway_off_road_steps": int(env.highway_off_road_steps),
+            "highway_step_ms": env.step_seconds / steps * 1e3 if steps else math.nan,
+            "laps": result.metrics["progress_m"] / env.track.length}
+
+
 def run_spec(spec: EpisodeSpec, record_plans: bool = True) -> EpisodeResult:
-    """Build env and policy for ``spec`` from scratch and run it (a process-pool task)."""
-    env = gym.make(ENV_ID, **spec.env_kwargs())
+    """Build env and policy for ``spec`` from scratch and run it (a pool or Ray task)."""
+    env = spec.make_env()
     policy = make_policy(spec.policy, PolicyContext.from_env(env))
     try:
-        return run_episode(env, policy, spec.seed, spec=spec, record_plans=record_plans)
+        result = run_episode(env, policy, spec.seed, spec=spec, record_plans=record_plans)
+        if spec.bridge is not None:
+            result.metrics.update(bridge_metrics(result, env.unwrapped))
+        return result
     finally:
         env.close()
+
+
+def check_policies(owner: str, policies: Sequence[str]) -> None:
+    """ConfigError ``owner.policies`` unless each names a policy buildable here, options valid."""
+    if not policies:
+        raise ConfigError(owner, "policies", "must name at least one policy")
+    for name in policies:
+        try:
+            validate_policy_name(name)
+            check_buildable(name)
+        except ValueError as err:
+            raise ConfigError.of(owner, "policies", err) from None
+
+
+def check_seeds(owner: str, seeds: Sequence[int]) -> None:
+    """ConfigError ``owner.seeds`` unless there are seeds, each an integer in [0, MAX_SEED]."""
+    if not seeds:
+        raise ConfigError(owner, "seeds", "must not be empty")
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not (
+                0 <= seed <= MAX_SEED):
+            raise ConfigError(owner, "seeds", f"must be integers in [0, {MAX_SEED}], got {seed}")
+
+
+def check_workers(owner: str, workers: int) -> None:
+    """ConfigError ``owner.workers`` unless it is an integer >= 1."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(owner, "workers", f"must be >= 1, got {workers}")
 
 
 @dataclass(frozen=True)
@@ -217,18 +288,56 @@ class EvalConfig:
     """Free-form metadata written to config.json."""
 
     def __post_init__(self) -> None:
-        if not self.policies:
-            raise ValueError("EvalConfig.policies must name at least one policy")
-        for name in self.policies:
-            validate_policy_name(name)
+        """Check every field, and each value as the episode's env would, before any episode.
+
+        Raises:
+            ConfigError: naming the field (its ``field``; ``refused`` when the env, the
+                registry, the track or the friction profile refused the value).
+        """
+        owner = "EvalConfig"
+        check_policies(owner, self.policies)
         for name in self.scenarios:
-            get_scenario(name)
-        if self.workers < 1:
-            raise ValueError(f"EvalConfig.workers must be >= 1, got {self.workers}")
+            try:
+                get_scenario(name)
+            except ValueError as err:
+                raise ConfigError.of(owner, "scenarios", err) from None
+        check_workers(owner, self.workers)
+        check_seeds(owner, self.seeds)
         for name, values in (("v_refs", self.v_refs), ("mus", self.mus)):
             if values is not None and (not values or min(values) < 0 or
                                        not all(math.isfinite(v) for v in values)):
-                raise ValueError(f"EvalConfig.{name} must be finite values >= 0, got {values}")
+                raise ConfigError(owner, name, f"must be finite values >= 0, got {values}")
+        if self.time_limit is not None and not (math.isfinite(self.time_limit)
+                                                and self.time_limit > 0):
+            raise ConfigError(owner, "time_limit", f"must be > 0 s, got {self.time_limit:g}")
+        try:
+            length = load_track(self.track).length
+        except ValueError as err:
+            raise ConfigError.of(owner, "track", err) from None
+        self._check_env_values(owner, length)
+
+    def _check_env_values(self, owner: str, length: float) -> None:
+        """Each episode's speed, friction and time limit as its env takes them, field by field."""
+        episodes = self.episodes()
+        checks = [("v_refs", [{"scenario": e.scenario, "v_ref": e.v_ref} for e in episodes]),
+                  ("mus", [{"scenario": e.scenario, "mu": e.mu} for e in episodes]),
+                  ("time_limit", [{"time_limit": self.time_limit}])]
+        for name, keywords in checks:
+            for kw in {tuple(sorted(k.items())): k for k in keywords}.values():
+                try:
+                    EnvConfig(**kw)
+                except (TypeError, ValueError) as err:
+                    raise ConfigError.of(owner, name, err) from None
+        if self.friction_patches is not None:
+            for mu in sorted({e.mu for e in episodes}):
+                try:
+                    FrictionProfile(base=mu, patches=self.friction_patches).check_on(length)
+                except ValueError as err:
+                    raise ConfigError.of(owner, "friction_patches", err) from None
+
+    def records_plans(self, spec: EpisodeSpec) -> bool:
+        """Whether the episode ``spec`` keeps its planned horizons: all do when asked."""
+        return self.record_plans
 
     def episodes(self) -> list[EpisodeSpec]:
         """Every episode of the sweep, in a fixed order."""
@@ -247,6 +356,8 @@ class EvalConfig:
 
 def episode_label(spec: EpisodeSpec) -> str:
     """The configuration of one episode in a line (progress bar, failure reports)."""
+    if spec.bridge is not None:
+        return f"{spec.policy} seed {spec.seed}"
     extra = "" if spec.track == "urban_lap" else f" track={spec.track}"
     if spec.time_limit is not None:
         extra += f" time_limit={spec.time_limit:g}"
@@ -254,7 +365,20 @@ def episode_label(spec: EpisodeSpec) -> str:
             f"seed={spec.seed}{extra}")
 
 
-def evaluate(config: EvalConfig, progress: bool = True, *, backend: str = "pool",
+class Sweep(Protocol):
+    """What :func:`evaluate` runs: :class:`EvalConfig` or ``HighwayEvalConfig``."""
+
+    workers: int
+    """Pool processes (or Ray tasks at once)."""
+
+    def episodes(self) -> list[EpisodeSpec]:
+        """Every episode, in a fixed order."""
+
+    def records_plans(self, spec: EpisodeSpec) -> bool:
+        """Whether the episode ``spec`` keeps its planned horizons (for figures)."""
+
+
+def evaluate(config: Sweep, progress: bool = True, *, backend: str = "pool",
              ray_address: str | None = None, threads: int | None = None,
              on_result: Callable[[int, EpisodeResult], None] | None = None) -> JobResults:
     """Run every episode of ``config``; a tqdm bar counts episodes.
@@ -272,19 +396,14 @@ def evaluate(config: EvalConfig, progress: bool = True, *, backend: str = "pool"
         The finished episodes in sweep order, with ``interrupted`` and ``failures``.
     """
     specs = config.episodes()
-    return run_jobs(run_spec, [(s, config.record_plans) for s in specs], config.workers,
+    return run_jobs(run_spec, [(s, config.records_plans(s)) for s in specs], config.workers,
                     [episode_label(s) for s in specs], progress, on_result, backend=backend,
                     ray_address=ray_address, threads=threads)
 
 
-def summary_rows(results: Sequence[EpisodeResult]) -> list[dict]:
-    """The metrics of each episode, in run order."""
-    return [r.metrics for r in results]
-
-
 def record_frames(spec: EpisodeSpec, frame_every: int = 2) -> tuple[EpisodeResult, list]:
     """Run ``spec`` with rgb_array rendering; the result and every ``frame_every``-th frame."""
-    env = gym.make(ENV_ID, render_mode="rgb_array", **spec.env_kwargs())
+    env = spec.make_env(render_mode="rgb_array")
     policy = make_policy(spec.policy, PolicyContext.from_env(env))
     frames: list = []
     try:

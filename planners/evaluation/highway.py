@@ -1,10 +1,12 @@
 """Our policies on highway-env's racetrack: episodes, seed sweeps, tables and the top view.
 
-An episode is :func:`planners.evaluation.episode.run_episode` on a
-:class:`~ga_drive_env.highway.env.HighwayBridgeEnv`: the same loop, the same
-:class:`~planners.evaluation.episode.EpisodeResult` and the same
-:func:`planners.evaluation.metrics.episode_metrics`, plus four columns of its own
-(``HIGHWAY_COLUMNS``, :func:`highway_metrics`). An episode is *completed* when it runs
+An episode is an :class:`~planners.evaluation.episode.EpisodeSpec` whose ``bridge`` names the
+scene: :func:`~planners.evaluation.episode.run_spec` builds its
+:class:`~ga_drive_env.highway.env.HighwayBridgeEnv`, runs the same loop and the same
+:func:`planners.evaluation.metrics.episode_metrics`, and adds four columns of its own
+(``HIGHWAY_COLUMNS``, :func:`~planners.evaluation.episode.bridge_metrics`); a
+:class:`HighwayEvalConfig` is run by :func:`~planners.evaluation.episode.evaluate`, as an
+:class:`~planners.evaluation.episode.EvalConfig` is. An episode is *completed* when it runs
 highway-env's whole ``duration`` (300 s on racetrack-v0) without a collision or leaving the
 road. Collisions are highway-env's (rectangles, ``crashed``); clearances are our accurate
 gaps between the ellipses standing for the 5 m x 2 m cars (``BridgeConfig.ellipse``,
@@ -29,17 +31,22 @@ from ga_drive_env.highway.bridge import (
     BridgeConfig,
     body_ellipse,
 )
-from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.highway.track import racetrack_track
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y
 from ga_drive_env.render import ellipse_outline
 from ga_drive_env.state import IX_PSI, IX_S, IX_Y
 from ga_drive_env.tracks.track import Track
-from planners.context import PolicyContext
-from planners.evaluation.episode import EpisodeResult, EpisodeSpec, run_episode
-from planners.evaluation.pool import run_jobs
+from planners.errors import ConfigError
+from planners.evaluation.episode import (
+    EpisodeResult,
+    EpisodeSpec,
+    bridge_spec,
+    check_policies,
+    check_seeds,
+    check_workers,
+)
 from planners.evaluation.report import markdown_table
-from planners.registry import make_policy, validate_policy_name
+from planners.extras import missing_extra
 
 HIGHWAY_COLUMNS = ("highway_off_road_steps", "highway_step_ms", "laps", "off_road")
 """Columns added to the metrics: steps where highway-env's own ``on_road`` is False, mean
@@ -81,54 +88,22 @@ class HighwayEvalConfig:
     """Keep the planned horizons of each policy's first-seed episode (for the figure)."""
 
     def __post_init__(self) -> None:
-        if not self.policies or not self.seeds:
-            raise ValueError("HighwayEvalConfig.policies and .seeds must not be empty")
-        for name in self.policies:
-            validate_policy_name(name)
-        if self.workers < 1:
-            raise ValueError(f"HighwayEvalConfig.workers must be >= 1, got {self.workers}")
+        """Check every field before any episode (ConfigError naming it)."""
+        owner = "HighwayEvalConfig"
+        check_policies(owner, self.policies)
+        check_seeds(owner, self.seeds)
+        check_workers(owner, self.workers)
+        missing = missing_extra("highway", "a highway-env scene")
+        if missing:
+            raise ConfigError(owner, "bridge", missing, refused=True)
 
     def episodes(self) -> list[EpisodeSpec]:
         """Every episode, policy-major, in a fixed order."""
-        b = self.bridge
-        return [EpisodeSpec(policy=p, scenario=b.env_id, v_ref=b.v_ref, mu=math.nan, seed=s,
-                            track=f"{ENV_PREFIX}{b.env_id}", time_limit=b.duration)
-                for p in self.policies for s in self.seeds]
+        return [bridge_spec(p, s, self.bridge) for p in self.policies for s in self.seeds]
 
-
-def highway_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
-    """``completed``, ``off_road`` and ``HIGHWAY_COLUMNS`` of an episode just run on ``env``."""
-    steps = len(result.inputs)
-    return {"completed": result.termination == "time_limit",
-            "off_road": result.termination == "off_road",
-            "highway_off_road_steps": int(env.highway_off_road_steps),
-            "highway_step_ms": env.step_seconds / steps * 1e3 if steps else math.nan,
-            "laps": result.metrics["progress_m"] / env.track.length}
-
-
-def run_highway_spec(spec: EpisodeSpec, bridge_config: BridgeConfig,
-                     record_plans: bool = True) -> EpisodeResult:
-    """Build the bridge env and the policy for ``spec`` from scratch and run it (pool task).
-
-    The episode is :func:`planners.evaluation.episode.run_episode`'s; :func:`highway_metrics`
-    then adds the highway columns to its metrics.
-    """
-    env = HighwayBridgeEnv(bridge_config)
-    policy = make_policy(spec.policy, PolicyContext.from_env(env))
-    try:
-        result = run_episode(env, policy, spec.seed, spec=spec, record_plans=record_plans)
-        result.metrics.update(highway_metrics(result, env))
-        return result
-    finally:
-        env.close()
-
-
-def evaluate_highway(config: HighwayEvalConfig, progress: bool = True) -> list[EpisodeResult]:
-    """Run every episode of ``config``, serially or in a spawn process pool (same results)."""
-    specs = config.episodes()
-    jobs = [(s, config.bridge, config.record_plans and s.seed == config.seeds[0]) for s in specs]
-    return run_jobs(run_highway_spec, jobs, config.workers,
-                    [f"{s.policy} seed {s.seed}" for s in specs], progress)
+    def records_plans(self, spec: EpisodeSpec) -> bool:
+        """Plans are kept for each policy's first-seed episode (its top view), when asked."""
+        return self.record_plans and spec.seed == self.seeds[0]
 
 
 def policy_summary(results: Sequence[EpisodeResult]) -> list[dict]:
@@ -240,21 +215,25 @@ def highway_top_view(result: EpisodeResult, track: Track, ego_axes: tuple[float,
     return fig
 
 
-def write_highway_report(results: Sequence[EpisodeResult], config: BridgeConfig, out_dir: Path,
-                         title: str, figures: bool = True) -> list[Path]:
-    """summary.md and, for each policy's first episode, a top-view PNG; returns the paths."""
+def write_highway_summary(results: Sequence[EpisodeResult], out_dir: Path, title: str) -> Path:
+    """summary.md: the per-policy table, then every episode (:func:`summary_markdown`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "summary.md"
     path.write_text(summary_markdown(results, title))
-    written = [path]
-    if figures:
-        track = racetrack_track(config.env_id)
-        for policy in dict.fromkeys(r.spec.policy for r in results):
-            first = next(r for r in results if r.spec.policy == policy)
-            fig = highway_top_view(first, track, body_ellipse(HIGHWAY_LENGTH, HIGHWAY_WIDTH,
-                                                              config.ellipse))
-            name = f"top_{first.spec.scenario}_{policy}_seed{first.spec.seed}.png"
-            png = out_dir / name.replace(":", "-").replace("/", "-")
-            fig.savefig(png, bbox_inches="tight")
-            written.append(png)
+    return path
+
+
+def write_top_views(results: Sequence[EpisodeResult], config: BridgeConfig, out_dir: Path
+                    ) -> list[Path]:
+    """For each policy's first episode, a top-view PNG (:func:`highway_top_view`); the paths."""
+    track = racetrack_track(config.env_id)
+    written = []
+    for policy in dict.fromkeys(r.spec.policy for r in results):
+        first = next(r for r in results if r.spec.policy == policy)
+        fig = highway_top_view(first, track, body_ellipse(HIGHWAY_LENGTH, HIGHWAY_WIDTH,
+                                                          config.ellipse))
+        name = f"top_{first.spec.scenario}_{policy}_seed{first.spec.seed}.png"
+        png = out_dir / name.replace(":", "-").replace("/", "-")
+        fig.savefig(png, bbox_inches="tight")
+        written.append(png)
     return written

@@ -34,9 +34,9 @@ from contextlib import contextmanager
 from typing import NamedTuple
 
 from planners.evaluation.jobs import JobSink, set_numba_threads
+from planners.extras import requirement
 
-INSTALL_HINT = ("the ray backend needs the 'ray' extra: pip install -e '.[ray]' "
-                "(or pip install 'ray>=2.9')")
+INSTALL_HINT = requirement("ray", "the ray backend")
 """The one line shown when Ray is not installed."""
 MAX_RETRIES = 2
 """Retries of a task whose worker or node died (never of one that raised)."""

@@ -25,6 +25,7 @@ from planners.evaluation import episode
 from planners.evaluation.episode import EpisodeSpec, run_spec
 from planners.evaluation.jobs import JobResults
 from planners.evaluation.pool import numba_cache_is_cold, run_jobs
+from planners.evaluation.sweep import create_run_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--policy", "pure-pursuit", "--scenario", "lap", "--v-ref", "8", "--time-limit", "1",
@@ -45,12 +46,12 @@ def rows(path: Path) -> list[dict]:
     (["--mu", "0.7", "2.5"], "--mu: EnvConfig.mu must be"),
     (["--time-limit", "0"], "--time-limit must be > 0"),
     (["--seeds", "-1"], "--seeds must be integers in [0, "),
-    (["--policy", "ppo:/missing.zip"], "policy 'ppo:/missing.zip': policy model file"),
+    (["--policy", "ppo:/missing.zip"], "--policy: policy 'ppo:/missing.zip': policy model file"),
     (["--run-name", ".."], "--run-name must be a plain folder name"),
     (["--run-name", "a/b"], "--run-name must be a plain folder name"),
     (["--workers", "0"], "--workers must be >= 1"),
     (["--threads", "0"], "--threads must be in [1, "),
-    (["--ray-address", "127.0.0.1:6379"], "--ray-address only applies to --backend ray"),
+    (["--ray-address", "127.0.0.1:6379"], "--ray-address only applies to backend 'ray'"),
 ])
 def test_bad_options_exit_2_before_any_episode_and_write_nothing(argv, message, tmp_path,
                                                                  capsys):
@@ -111,7 +112,7 @@ def test_the_same_run_name_twice_keeps_both_results(tmp_path, capsys):
 
 
 def test_two_runs_in_the_same_second_get_two_folders(tmp_path):
-    made = [cli.create_run_dir(tmp_path, "lap_pure-pursuit_seed0_20260101-120000")
+    made = [create_run_dir(tmp_path, "lap_pure-pursuit_seed0_20260101-120000")
             for _ in range(3)]
     assert [p.name for p in made] == ["lap_pure-pursuit_seed0_20260101-120000",
                                       "lap_pure-pursuit_seed0_20260101-120000-2",

@@ -64,7 +64,7 @@ def test_unwritable_out_exits_non_zero(tmp_path, capsys):
     blocker.write_text("not a folder")
     code = evaluate_policy.main([*SHORT, "--v-ref", "8", "--out", str(blocker / "sub")])
     assert code == 2
-    assert "cannot write to --out" in capsys.readouterr().err
+    assert "error: --out: cannot write to" in capsys.readouterr().err
 
 
 def test_two_workers_give_the_same_metrics_as_one(tmp_path):
