@@ -16,7 +16,8 @@ A policy string is ``NAME`` or ``NAME:ARG``, split at the first colon:
 * a policy of another package, registered under its name in the entry-point group
   :data:`ENTRY_POINT_GROUP` (``NAME`` or ``NAME:field=value,...``), or named by where it is,
   ``MODULE:FACTORY`` or ``MODULE:FACTORY:field=value,...`` (``MODULE`` a dotted module path,
-  ``FACTORY`` an attribute of it). Either one is a :class:`PolicyEntry` (options checked
+  ``FACTORY`` an attribute of it; a string of that form is read so, before an entry point's
+  name, whenever ``FACTORY`` is a dotted name and ``MODULE`` is not one of ours). Either one is a :class:`PolicyEntry` (options checked
   against its config dataclass, as for ours) or a plain factory ``factory(context,
   **options) -> Policy`` (options checked against its signature, values as the factory takes
   them). It is looked up again in each worker process or Ray task, so it must be importable
@@ -241,12 +242,12 @@ def parse_policy_spec(text: str) -> PolicySpec:
         if not arg:
             raise ValueError(f"policy {text!r}: {name}:PATH needs the path of an SB3 zip")
         return PolicySpec(name, path=arg)
-    if name not in POLICIES and name not in plugin_entry_points():
-        attribute, sep_options, options = arg.partition(":")
-        if not (sep and _is_dotted_name(name) and _is_dotted_name(attribute)):
-            raise ValueError(f"policy must be one of {policy_names()} or MODULE:FACTORY, "
-                             f"got {text!r}")
-        name, sep, arg = f"{name}:{attribute}", sep_options, options
+    attribute, sep_options, options = arg.partition(":")
+    if sep and name not in POLICIES and _is_dotted_name(name) and _is_dotted_name(attribute):
+        name, sep, arg = f"{name}:{attribute}", sep_options, options  # MODULE:FACTORY
+    elif name not in POLICIES and name not in plugin_entry_points():
+        raise ValueError(f"policy must be one of {policy_names()} or MODULE:FACTORY, "
+                         f"got {text!r}")
     if not sep:
         return PolicySpec(name)
     if name in POLICIES and POLICIES[name].config_class is None:

@@ -161,6 +161,33 @@ def test_ray_address_drives_an_existing_cluster(ray_cluster, tmp_path):
     assert [r["seed"] for r in metric_rows(tmp_path / "cluster" / "metrics.csv")] == ["0", "1"]
 
 
+def test_a_policy_of_another_package_runs_in_the_ray_tasks(tmp_path):
+    """An entry point and a MODULE:FACTORY of a package on PYTHONPATH only reach the tasks."""
+    plugins = tmp_path / "plugins"
+    plugins.mkdir()
+    (plugins / "swerve.py").write_text(
+        "import numpy as np\n\n\nclass Swerve:\n    def __init__(self, steer):\n"
+        "        self.steer = steer\n\n    def reset(self, *, seed=None):\n        pass\n\n"
+        "    def act(self, obs, info):\n        return np.array([self.steer, 0.0])\n\n\n"
+        "def make(context, steer=0.0):\n    return Swerve(steer)\n")
+    dist_info = plugins / "swerve-0.1.dist-info"
+    dist_info.mkdir()
+    (dist_info / "METADATA").write_text("Metadata-Version: 2.1\nName: swerve\nVersion: 0.1\n")
+    (dist_info / "entry_points.txt").write_text("[ga_drive.policies]\nswerve = swerve:make\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(plugins), str(ROOT)]))
+    policies = ["swerve:steer=0.3", "swerve:make:steer=0.3", "swerve"]
+    argv = [sys.executable, "-m", "planners.cli.evaluate", "--backend", "ray", "--workers", "2",
+            "--policy", *policies, "--scenario", "lap", "--v-ref", "8", "--time-limit", "1",
+            "--out", str(tmp_path), "--run-name", "plugin", "--no-figures", "--quiet"]
+    done = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "as Ray tasks on a local Ray" in done.stderr
+    rows = metric_rows(tmp_path / "plugin" / "metrics.csv")
+    assert [r.pop("policy") for r in rows] == policies
+    assert rows[0] == rows[1] != rows[2]  # one factory both ways; steer 0 drives otherwise
+
+
 def test_an_address_with_no_cluster_is_one_line_and_writes_nothing(tmp_path, no_ray_running,
                                                                    capsys):
     code = cli.main(["--backend", "ray", "--ray-address", f"127.0.0.1:{free_port()}",
