@@ -46,6 +46,8 @@ def rows(path: Path) -> list[dict]:
     (["--mu", "0.7", "2.5"], "--mu: EnvConfig.mu must be"),
     (["--time-limit", "0"], "--time-limit must be > 0"),
     (["--seeds", "-1"], "--seeds must be integers in [0, "),
+    (["--env", "highway:racetrack-v0", "--seeds", "-1"], "--seeds must be integers in [0, "),
+    (["--mu-profile", "900-950=0.3"], "--mu-profile: FrictionProfile: patch "),
     (["--policy", "ppo:/missing.zip"], "--policy: policy 'ppo:/missing.zip': policy model file"),
     (["--run-name", ".."], "--run-name must be a plain folder name"),
     (["--run-name", "a/b"], "--run-name must be a plain folder name"),
@@ -62,6 +64,21 @@ def test_bad_options_exit_2_before_any_episode_and_write_nothing(argv, message, 
     err = capsys.readouterr().err
     assert f"ga-drive-evaluate: error: {message}" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_every_field_a_config_checks_has_its_option():
+    """A ConfigError's field is mapped to the option that sets it, for every such field."""
+    from dataclasses import fields
+
+    from planners.evaluation.episode import EvalConfig
+    from planners.evaluation.highway import HighwayEvalConfig
+    from planners.evaluation.sweep import RunOptions
+
+    unchecked = {"record_plans", "extra", "overwrite", "figures", "video", "progress"}
+    for cls in (EvalConfig, HighwayEvalConfig, RunOptions):
+        assert {f.name for f in fields(cls)} - unchecked <= set(cli.FLAGS), cls.__name__
+    options = {s for action in cli.build_parser()._actions for s in action.option_strings}
+    assert set(cli.FLAGS.values()) <= options
 
 
 def test_a_missing_extra_is_one_line_naming_the_install_command(tmp_path, capsys, monkeypatch):

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from ga_drive_env import ENV_ID
+from ga_drive_env.friction import FrictionPatch
 from ga_drive_env.scenarios import get_scenario
 from ga_drive_env.state import IX_VX, NU, NX
 from planners.context import PolicyContext
+from planners.errors import ConfigError
 from planners.evaluation.episode import (
     EpisodeSpec,
     EvalConfig,
@@ -58,19 +60,28 @@ def test_given_speeds_apply_to_every_scenario():
                                                               ("lap", 6.0, 0.7)]
 
 
-@pytest.mark.parametrize(("changes", "field"), [
-    ({"policies": ()}, "policies"),
-    ({"policies": ("ga-mpcc",)}, "policy"),
-    ({"scenarios": ("highway",)}, "scenario"),
-    ({"workers": 0}, "workers"),
-    ({"v_refs": ()}, "v_refs"),
-    ({"v_refs": (-1.0,)}, "v_refs"),
-    ({"v_refs": (math.nan,)}, "v_refs"),
-    ({"mus": (math.inf,)}, "mus"),
+@pytest.mark.parametrize(("changes", "field", "refused"), [
+    ({"policies": ()}, "policies", False),
+    ({"policies": ("ga-mpcc",)}, "policies", True),
+    ({"scenarios": ("highway",)}, "scenarios", True),
+    ({"workers": 0}, "workers", False),
+    ({"v_refs": ()}, "v_refs", False),
+    ({"v_refs": (-1.0,)}, "v_refs", False),
+    ({"v_refs": (math.nan,)}, "v_refs", False),
+    ({"v_refs": (50.0,)}, "v_refs", True),  # the env's V_REF_MAX
+    ({"mus": (math.inf,)}, "mus", False),
+    ({"mus": (0.0,)}, "mus", True),  # the env's (0, 2]
+    ({"seeds": (-1,)}, "seeds", False),
+    ({"seeds": (2**32,)}, "seeds", False),
+    ({"time_limit": 0.0}, "time_limit", False),
+    ({"track": "nowhere.csv"}, "track", True),
+    ({"friction_patches": (FrictionPatch(900.0, 950.0, 0.3),)}, "friction_patches", True),
 ])
-def test_invalid_eval_config_raises_naming_the_field(changes, field):
-    with pytest.raises(ValueError, match=field):
+def test_invalid_eval_config_raises_naming_the_field(changes, field, refused):
+    with pytest.raises(ConfigError, match=rf"^EvalConfig\.{field}[ :]") as exc:
         EvalConfig(**changes)
+    assert (exc.value.owner, exc.value.field, exc.value.refused) == ("EvalConfig", field, refused)
+    assert exc.value.named("--x") == ("--x: " if refused else "--x ") + exc.value.problem
 
 
 # --- one episode ---------------------------------------------------------------------------
