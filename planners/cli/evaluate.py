@@ -116,15 +116,16 @@ def run_options(args: argparse.Namespace) -> RunOptions:
                       progress=not args.quiet)
 
 
-def given(args: argparse.Namespace, names: Sequence[str]) -> list[str]:
-    """The options among ``names`` (argument names) that differ from their defaults."""
-    defaults = build_parser().parse_args([])
-    return [f"--{n.replace('_', '-')}" for n in names if getattr(args, n) != getattr(defaults, n)]
+def given(parser: argparse.ArgumentParser, args: argparse.Namespace,
+          names: Sequence[str]) -> list[str]:
+    """The options among ``names`` (argument names) given other values than their defaults."""
+    return [f"--{n.replace('_', '-')}" for n in names
+            if getattr(args, n) != parser.get_default(n)]
 
 
-def config_from_args(args: argparse.Namespace) -> EvalConfig:
+def config_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> EvalConfig:
     """The parsed arguments of an ``--env urban`` run as an EvalConfig (ValueError)."""
-    if given(args, HIGHWAY_ONLY):
+    if given(parser, args, HIGHWAY_ONLY):
         raise ValueError("--mapping and --ellipse only apply to --env highway:<id>")
     if args.scenario is None:
         scenarios = (DEFAULT_SCENARIO,)
@@ -142,10 +143,11 @@ def config_from_args(args: argparse.Namespace) -> EvalConfig:
                       friction_patches=patches)
 
 
-def highway_config_from_args(args: argparse.Namespace) -> HighwayEvalConfig:
+def highway_config_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace
+                             ) -> HighwayEvalConfig:
     """Parsed arguments of a ``--env highway:...`` run as a HighwayEvalConfig (ValueError)."""
     env_id = highway_env_id(args.env)
-    wrong = given(args, (*URBAN_ONLY, "track"))
+    wrong = given(parser, args, (*URBAN_ONLY, "track"))
     if wrong:
         raise ValueError(f"{', '.join(wrong)} only apply to --env {URBAN}")
     if args.v_ref and len(args.v_ref) > 1:
@@ -174,7 +176,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         options = run_options(args)
-        config = config_from_args(args) if args.env == URBAN else highway_config_from_args(args)
+        make_config = config_from_args if args.env == URBAN else highway_config_from_args
+        config = make_config(parser, args)
     except ValueError as err:
         parser.error(message(err))
     try:
