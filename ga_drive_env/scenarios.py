@@ -1,6 +1,8 @@
 """The paper's scenarios as data (``data/scenarios.json``), and their validation.
 
-A scenario is one entry of that file: adding one there is all it takes. Its keys are
+A scenario is one entry of that file: adding one there is all it takes. An entry marked
+``"training_only": true`` (the obstacle course ``course``) can be built by name but is not
+among the evaluation scenarios :data:`SCENARIO_NAMES`. Its keys are
 :data:`SCENARIO_KEYS` (the optional ones :data:`OPTIONAL_SCENARIO_KEYS`); an obstacle's are
 the fields of :class:`EllipseObstacle` plus ``why``, the reason for its placement. Any other
 key raises, so a misspelt one cannot be dropped silently.
@@ -16,6 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ga_drive_env.checks import check_bool
 from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.obstacles import EllipseObstacle
 
@@ -28,7 +31,7 @@ class ScenarioSpec:
     """One experiment of the paper (sec:res).
 
     Attributes:
-        name: scenario name ("lap", "friction", "parked", "traffic").
+        name: scenario name (the key of its entry: "lap", "parked", ...).
         description: one line on what it reproduces.
         v_refs: the paper's reference speeds for this experiment [m/s].
         default_v_ref: the env's v_ref when none is given [m/s].
@@ -43,6 +46,8 @@ class ScenarioSpec:
             (``planners.evaluation.plots.SCENARIO_FIGURES``).
         friction: plant friction along the road when the env is given no ``mu``; None:
             ``default_mu`` everywhere.
+        training_only: a layout for training the learned policy, not one of the paper's
+            experiments: left out of :data:`SCENARIO_NAMES` (what ``--scenario all`` runs).
     """
 
     name: str
@@ -56,8 +61,10 @@ class ScenarioSpec:
     paper_outcome_by_mu: tuple[tuple[float, str], ...] = ()
     figures: tuple[str, ...] = ()
     friction: FrictionProfile | None = None
+    training_only: bool = False
 
     def __post_init__(self) -> None:
+        check_bool("ScenarioSpec", "training_only", self.training_only)
         if not self.v_refs or min(self.v_refs) < 0:
             raise ValueError(f"ScenarioSpec.v_refs must be non-empty and >= 0, got {self.v_refs}")
         if not self.mus or min(self.mus) <= 0:
@@ -95,9 +102,10 @@ class ScenarioSpec:
 REQUIRED_SCENARIO_KEYS = ("description", "paper_outcome", "v_refs", "default_v_ref", "mus",
                           "start_s", "obstacles")
 """Keys every scenario entry must have (its name is the entry's key)."""
-OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures", "mu_profile")
+OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures", "mu_profile", "training_only")
 """Keys a scenario entry may have: ``{"mu": outcome}`` overrides, per-scenario figure names,
-and a friction profile (``{"base": mu, "patches": [[s_start, s_end, mu], ...]}``)."""
+a friction profile (``{"base": mu, "patches": [[s_start, s_end, mu], ...]}``) and the
+training-only mark (a bool)."""
 SCENARIO_KEYS = REQUIRED_SCENARIO_KEYS + OPTIONAL_SCENARIO_KEYS
 """Every key allowed in a scenario entry."""
 OBSTACLE_KEYS = (*(f.name for f in fields(EllipseObstacle)), "why")
@@ -141,6 +149,7 @@ def _scenario(name: str, entry: dict) -> ScenarioSpec:
         figures=tuple(entry.get("figures", ())),
         friction=(FrictionProfile.from_data(entry["mu_profile"], f"{where}, mu_profile")
                   if "mu_profile" in entry else None),
+        training_only=entry.get("training_only", False),
     )
 
 
@@ -150,6 +159,7 @@ def load_scenarios(path: str | Path | Traversable) -> dict[str, ScenarioSpec]:
     Raises:
         ValueError: an entry has an unknown or missing key (naming scenario and key), or a
             value that :class:`ScenarioSpec` or :class:`EllipseObstacle` rejects.
+        TypeError: ``training_only`` is not a JSON bool.
     """
     text = (Path(path) if isinstance(path, str) else path).read_text()
     return {name: _scenario(name, entry) for name, entry in json.loads(text).items()
@@ -162,8 +172,12 @@ def scenarios() -> dict[str, ScenarioSpec]:
     return load_scenarios(resources.files("ga_drive_env").joinpath("data/scenarios.json"))
 
 
-SCENARIO_NAMES: tuple[str, ...] = tuple(scenarios())
-"""The shipped scenarios' names, in the order of ``data/scenarios.json``."""
+SCENARIO_NAMES: tuple[str, ...] = tuple(name for name, spec in scenarios().items()
+                                        if not spec.training_only)
+"""The shipped evaluation scenarios' names, in the order of ``data/scenarios.json``."""
+TRAINING_SCENARIO_NAMES: tuple[str, ...] = tuple(name for name, spec in scenarios().items()
+                                                 if spec.training_only)
+"""The shipped training-only scenarios' names (buildable by name, never evaluated)."""
 
 
 def get_scenario(name: str) -> ScenarioSpec:

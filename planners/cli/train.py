@@ -18,7 +18,7 @@ from pathlib import Path
 
 from planners.cli.common import RL_EXTRA_HINT, missing_modules
 from planners.evaluation.pool import BACKENDS, worker_count
-from planners.rl.train import TrainConfig
+from planners.training.train import TrainConfig
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def run(args: argparse.Namespace, runs: Sequence[TrainConfig]) -> int:
     """Train the runs, print each one's result, the failures and the seeds' summary."""
-    from planners.rl.study import seed_summary, train_runs
+    from planners.training.runs import seed_summary, train_runs
 
     workers = args.workers
     if args.backend == "pool":

@@ -1,1 +1,4 @@
-"""Reinforcement learning with stable-baselines3: the policy wrapper, training, progress."""
+"""The learned controller: a trained stable-baselines3 policy and its model file.
+
+Training lives in :mod:`planners.training`; nothing here imports it.
+"""

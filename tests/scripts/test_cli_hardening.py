@@ -254,8 +254,8 @@ def test_a_kernel_without_a_cache_index_is_cold_until_compiled(tmp_path, monkeyp
 def test_a_run_trained_on_another_machine_lands_its_files_here(tmp_path, monkeypatch):
     import socket
 
-    from planners.rl import study
-    from planners.rl.train import TrainConfig, TrainResult
+    from planners.training import runs
+    from planners.training.train import TrainConfig, TrainResult
 
     def fake_train(cfg, progress=False):
         out = Path(cfg.out)
@@ -265,15 +265,15 @@ def test_a_run_trained_on_another_machine_lands_its_files_here(tmp_path, monkeyp
         (out / "monitor" / "train.monitor.csv").write_text("r,l,t\n")
         return TrainResult(out, out / "best_model.zip", out / "final_model.zip", 64, 2.0, 32.0)
 
-    monkeypatch.setattr(study, "train", fake_train)
+    monkeypatch.setattr(runs, "train", fake_train)
     out = tmp_path / "seed3"
-    result, files = study._train_task(TrainConfig(seed=3, out=str(out)), "another-machine")
+    result, files = runs._train_task(TrainConfig(seed=3, out=str(out)), "another-machine")
     assert sorted(files) == ["best_model.zip", "final_model.zip", "monitor/train.monitor.csv"]
     assert not out.exists()  # trained in a temporary folder there
-    landed = study._landed(result, files, out)
+    landed = runs._landed(result, files, out)
     assert (landed.out, landed.best_model) == (out, out / "best_model.zip")
     assert landed.final_model.read_bytes() == b"final"
     assert (out / "monitor" / "train.monitor.csv").read_text() == "r,l,t\n"
-    here, none = study._train_task(TrainConfig(seed=4, out=str(tmp_path / "seed4")),
+    here, none = runs._train_task(TrainConfig(seed=4, out=str(tmp_path / "seed4")),
                                    socket.gethostname())
     assert none is None and here.best_model.read_bytes() == b"best"  # written in place

@@ -11,7 +11,7 @@ from planners import PolicyContext, make_policy  # noqa: E402
 from planners.evaluation.episode import run_episode  # noqa: E402
 from planners.rl.model_file import read_metadata  # noqa: E402
 from planners.rl.policy import Sb3Policy, shipped_model_path  # noqa: E402
-from planners.rl.train import TrainConfig  # noqa: E402
+from planners.training.train import TrainConfig  # noqa: E402
 from scripts import train_rl  # noqa: E402
 
 
@@ -53,7 +53,7 @@ def test_invalid_training_config_names_the_field(kwargs, field):
 def test_training_cars_cycle_scenarios_and_frictions():
     cars = TrainConfig(n_envs=5, scenarios=("lap", "course"), mus=(0.7, 0.4)).car_options()
     assert [c["mu"] for c in cars] == [0.7, 0.4, 0.7, 0.4, 0.7]
-    assert "obstacles" in cars[1] and "obstacles" not in cars[0]
+    assert [c["scenario"] for c in cars] == ["lap", "course", "lap", "course", "lap"]
 
 
 def test_missing_model_file_is_a_clear_error(tmp_path):

@@ -3,12 +3,14 @@
 import json
 from importlib import resources
 
+import numpy as np
 import pytest
 
 from ga_drive_env import SCENARIO_NAMES
 from ga_drive_env.scenarios import (
     OBSTACLE_KEYS,
     SCENARIO_KEYS,
+    TRAINING_SCENARIO_NAMES,
     get_scenario,
     load_scenarios,
     scenarios,
@@ -49,8 +51,46 @@ def test_names_come_from_the_data_in_file_order(tmp_path):
     path = write(tmp_path, {"zeta": entry(), "_doc": "skipped", "alpha": entry()})
     assert tuple(load_scenarios(path)) == ("zeta", "alpha")
     shipped = resources.files("ga_drive_env").joinpath("data/scenarios.json").read_text()
-    names = tuple(k for k in json.loads(shipped) if not k.startswith("_"))
-    assert SCENARIO_NAMES == names == tuple(scenarios())
+    data = {k: v for k, v in json.loads(shipped).items() if not k.startswith("_")}
+    assert tuple(scenarios()) == tuple(data)
+    assert SCENARIO_NAMES == tuple(k for k, v in data.items() if not v.get("training_only"))
+    assert TRAINING_SCENARIO_NAMES == tuple(k for k, v in data.items() if v.get("training_only"))
+
+
+def test_the_evaluation_scenarios_are_the_five_and_course_is_for_training_only():
+    assert SCENARIO_NAMES == ("lap", "friction", "parked", "traffic", "wet_patch")
+    assert TRAINING_SCENARIO_NAMES == ("course",)
+    course = get_scenario("course")
+    assert course.training_only and not get_scenario("lap").training_only
+    assert [(o.name, o.s, o.y, o.v_s) for o in course.obstacles] == [
+        ("parked 1", 60.0, -1.3, 0.0), ("slow right", 100.0, -1.3, 3.0),
+        ("parked 2", 160.0, 1.3, 0.0), ("parked 3", 220.0, -1.3, 0.0),
+        ("slow left", 270.0, 1.3, 2.0), ("parked 4", 320.0, 1.3, 0.0),
+        ("parked 5", 390.0, -1.3, 0.0)]
+
+
+def test_the_course_env_is_the_lap_with_the_course_obstacles():
+    import gymnasium as gym
+
+    from ga_drive_env import ENV_ID
+
+    course = gym.make(ENV_ID, scenario="course", randomize=True)
+    lap = gym.make(ENV_ID, scenario="lap", randomize=True,
+                   obstacles=get_scenario("course").obstacles)
+    a, _ = course.reset(seed=3)
+    b, _ = lap.reset(seed=3)
+    np.testing.assert_array_equal(a, b)
+    action = np.array([0.2, 0.5], np.float32)
+    for _ in range(5):
+        a, *_ = course.step(action)
+        b, *_ = lap.step(action)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_training_only_must_be_a_bool(tmp_path):
+    path = write(tmp_path, {"park": entry(training_only="yes")})
+    with pytest.raises(TypeError, match="training_only"):
+        load_scenarios(path)
 
 
 def test_misspelt_scenario_key_raises_naming_scenario_key_and_allowed_keys(tmp_path):

@@ -1,6 +1,8 @@
-"""Training studies: several runs (e.g. seeds) in a process pool, and their summary.
+"""Several training runs (e.g. seeds) in a process pool or on Ray, and their summary.
 
-:func:`train_runs` runs each :class:`~planners.rl.train.TrainConfig` in its own worker of the
+The train command's ``--seeds`` mode; it is part of the installed command, so it lives in
+the package, not in ``scripts/``. :func:`train_runs` runs each
+:class:`~planners.training.train.TrainConfig` in its own worker of the
 evaluation pool or as its own Ray task (one numba thread each, Ctrl-C keeps the finished
 runs, a run that fails is reported by its seed and does not stop the others). A Ray task on
 another machine trains into a temporary folder there and sends the files back, so every
@@ -19,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from planners.evaluation.pool import JobResults, run_jobs
-from planners.rl.train import TrainConfig, TrainResult, train
+from planners.training.train import TrainConfig, TrainResult, train
 
 SUMMARY_EPISODES = (("lap", 8.0, 0.7), ("parked", 8.0, 0.7), ("traffic", 8.0, 0.7),
                     ("friction", 8.0, 0.4))
@@ -99,7 +101,7 @@ def seed_summary(results: Sequence[TrainResult], out: Path) -> str:
     """Markdown table of every run's best model on :data:`SUMMARY_EPISODES`; writes files."""
     from planners.evaluation.episode import EpisodeSpec, run_spec
     from planners.evaluation.report import markdown_table
-    from planners.rl.progress import plot_seed_curves
+    from planners.training.progress import plot_seed_curves
 
     rows = []
     for result in results:

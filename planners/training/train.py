@@ -4,9 +4,9 @@ The training envs are one :class:`~planners.rl.vec_env.Sb3BatchedEnv`: ``n_envs`
 stepped in one compiled call, no Dummy/SubprocVecEnv. Car i drives scenario
 ``scenarios[i % len(scenarios)]`` on friction ``mus[i % len(mus)]``, every episode from a
 random start with random v_ref and obstacle placements (a curriculum over start states,
-speeds and frictions). ``"course"`` is a training-only layout with an obstacle every 55 m
-(:data:`OBSTACLE_COURSE`), so that cars meet obstacles far more often than on the paper's
-scenarios.
+speeds and frictions). ``"course"`` is the training-only scenario with an obstacle every
+55 m or so (``ga_drive_env/data/scenarios.json``), so that cars meet obstacles far more
+often than on the paper's scenarios.
 
 Periodic deterministic evaluation at v_ref = 8 m/s (lap, parked, traffic) keeps the best
 model. Every saved model carries its action mode, observation settings and training record
@@ -23,23 +23,10 @@ from pathlib import Path
 
 from ga_drive_env.checks import check_bool, check_choice, check_int, check_real
 from ga_drive_env.config import EnvConfig
-from ga_drive_env.obstacles import EllipseObstacle
 from ga_drive_env.reward import REWARD_MODES
-from ga_drive_env.scenarios import SCENARIO_NAMES
+from ga_drive_env.scenarios import scenarios as shipped_scenarios
 from planners.rl.model_file import ALGORITHMS, save_policy
 
-COURSE = "course"
-"""Name of the training-only obstacle course in ``TrainConfig.scenarios``."""
-OBSTACLE_COURSE = (
-    EllipseObstacle(s=60.0, y=-1.3, name="parked 1"),
-    EllipseObstacle(s=100.0, y=-1.3, v_s=3.0, name="slow right"),
-    EllipseObstacle(s=160.0, y=1.3, name="parked 2"),
-    EllipseObstacle(s=220.0, y=-1.3, name="parked 3"),
-    EllipseObstacle(s=270.0, y=1.3, v_s=2.0, name="slow left"),
-    EllipseObstacle(s=320.0, y=1.3, name="parked 4"),
-    EllipseObstacle(s=390.0, y=-1.3, name="parked 5"),
-)
-"""Training course on the urban lap: parked cars on both sides and two slow cars."""
 EVAL_SCENARIOS = ("lap", "parked", "traffic")
 """Scenarios of the periodic evaluation, at ``EVAL_V_REF``."""
 EVAL_V_REF = 8.0
@@ -56,9 +43,9 @@ class TrainConfig:
     """Environment steps to train for, all cars together [-]."""
     n_envs: int = 32
     """Cars of the batched env [-]."""
-    scenarios: tuple[str, ...] = ("lap", "parked", "traffic", COURSE, COURSE, "parked", "lap",
-                                  "traffic")
-    """Scenario of each car, cycled (``"course"``: :data:`OBSTACLE_COURSE`)."""
+    scenarios: tuple[str, ...] = ("lap", "parked", "traffic", "course", "course", "parked",
+                                  "lap", "traffic")
+    """Scenario of each car, cycled: any shipped scenario, training-only ones included."""
     mus: tuple[float, ...] = (0.7, 0.7, 0.5, 0.7, 0.4)
     """Plant friction of each car, cycled [-]."""
     v_ref_range: tuple[float, float] = (4.0, 12.0)
@@ -98,7 +85,7 @@ class TrainConfig:
         if not self.scenarios:
             raise ValueError(f"{o}.scenarios must name at least one scenario")
         for name in self.scenarios:
-            check_choice(o, "scenarios", name, (*SCENARIO_NAMES, COURSE))
+            check_choice(o, "scenarios", name, tuple(shipped_scenarios()))
         if not self.mus:
             raise ValueError(f"{o}.mus must hold at least one friction")
         for mu in self.mus:
@@ -123,13 +110,8 @@ class TrainConfig:
 
     def car_options(self) -> list[dict]:
         """Per-car env options of the batched training env."""
-        cars = []
-        for i in range(self.n_envs):
-            name = self.scenarios[i % len(self.scenarios)]
-            car = {"scenario": "lap", "obstacles": OBSTACLE_COURSE} if name == COURSE \
-                else {"scenario": name}
-            cars.append({**car, "mu": self.mus[i % len(self.mus)]})
-        return cars
+        return [{"scenario": self.scenarios[i % len(self.scenarios)],
+                 "mu": self.mus[i % len(self.mus)]} for i in range(self.n_envs)]
 
     def env_options(self) -> dict:
         """Options shared by every training car."""
@@ -165,7 +147,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from planners.rl.progress import TqdmCallback, plot_learning_curve
+    from planners.training.progress import TqdmCallback, plot_learning_curve
     from planners.rl.vec_env import Sb3BatchedEnv
 
     torch.set_num_threads(1)  # small MLPs: more threads only add contention on 2 cores
