@@ -1,5 +1,10 @@
 """Centreline files: the CSVs of the field and GPX tracks (docs/design.md §2.2).
 
+One registry, :data:`FORMATS`: a file format is a :class:`TrackFormat` (its name, suffixes
+and reader), and a CSV's way of giving points is a :class:`PointColumns` in
+:data:`POINT_COLUMNS`; the accepted suffixes and the error texts are derived from them, so
+a new format or a new kind of point columns is one entry.
+
 CSV (comma or semicolon separated, UTF-8 with or without a byte-order mark; lines starting
 with ``#`` are comments, except that a last comment line just before the data that names
 as many columns as the data has is the header, as in the TUM racetrack database and the
@@ -30,6 +35,7 @@ import csv
 import io
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
 
@@ -63,21 +69,40 @@ class Centreline(NamedTuple):
     """``key=value`` words of the comment lines."""
 
 
-def read_centreline(path: str | os.PathLike) -> Centreline:
-    """Read a CSV or GPX centreline file (see the module docstring).
+def read_centreline(path: str | os.PathLike, fmt: TrackFormat | None = None) -> Centreline:
+    """Read a centreline file (see the module docstring) in ``fmt``, else by its suffix.
 
     Raises:
-        ValueError: naming the file and what is wrong with it (and the line, if one is).
+        ValueError: naming the file and what is wrong with it (and the line, if one is), or
+            that its suffix is none of :func:`suffixes`.
     """
     path = Path(path)
     try:
-        if path.suffix.lower() == ".gpx":
-            return _read_gpx(path)
-        return _centreline_from_columns(*_read_csv(path))
+        return (fmt or format_of(path)).read(path)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+
+
+def format_of(path: str | os.PathLike) -> TrackFormat:
+    """The registered format of ``path``'s suffix (ValueError naming the accepted ones)."""
+    suffix = Path(path).suffix.lower()
+    for fmt in FORMATS:
+        if suffix in fmt.suffixes:
+            return fmt
+    raise ValueError(f"a centreline file must be {suffixes_text()}, got suffix {suffix!r}")
+
+
+def suffixes() -> tuple[str, ...]:
+    """Every suffix a centreline file may have, from :data:`FORMATS`."""
+    return tuple(x for fmt in FORMATS for x in fmt.suffixes)
+
+
+def suffixes_text() -> str:
+    """The accepted suffixes for error texts: ``.csv or .gpx``."""
+    *first, last = suffixes()
+    return f"{', '.join(first)} or {last}" if first else last
 
 
 def local_tangent_plane(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
@@ -174,18 +199,17 @@ def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], list[str]]:
     return {name: data[:, i] for i, name in enumerate(names)}, [c for _, c in comments]
 
 
-def _centreline_from_columns(cols: dict[str, np.ndarray], comments: list[str]) -> Centreline:
+def _read_csv_centreline(path: Path) -> Centreline:
+    cols, comments = _read_csv(path)
     meta = dict(c.split("=", 1) for c in " ".join(comments).split() if "=" in c)
-    if {"s", "x", "y", "tx", "ty"} <= cols.keys():
+    if set(KNOT_COLUMNS) <= cols.keys():
         return Centreline(np.column_stack((cols["x"], cols["y"])), cols.get("w_left"),
                           cols.get("w_right"), cols, meta)
-    if {"x", "y"} <= cols.keys():
-        xy = np.column_stack((cols["x"], cols["y"]))
-    elif {"lat", "lon"} <= cols.keys():
-        xy = local_tangent_plane(cols["lat"], cols["lon"])
-    else:
-        raise ValueError(f"needs columns x,y [m] or lat,lon [deg] (or x_m,y_m), got "
-                         f"{sorted(cols)}")
+    points = next((p for p in POINT_COLUMNS if set(p.columns) <= cols.keys()), None)
+    if points is None:
+        needs = " or ".join(f"{','.join(p.columns)} [{p.unit}]" for p in POINT_COLUMNS)
+        raise ValueError(f"needs columns {needs} (or x_m,y_m), got {sorted(cols)}")
+    xy = points.to_xy(*(cols[c] for c in points.columns))
     left, right = cols.get("w_left"), cols.get("w_right")
     if "width" in cols and left is None and right is None:
         left = right = 0.5 * cols["width"]
@@ -212,3 +236,38 @@ def _read_gpx(path: Path) -> Centreline:
     lat = np.array([p.latitude for p in points], dtype=float)
     lon = np.array([p.longitude for p in points], dtype=float)
     return Centreline(local_tangent_plane(lat, lon), None, None, None, {})
+
+
+class PointColumns(NamedTuple):
+    """A way a CSV gives its points: the columns (after :data:`ALIASES`) and their conversion."""
+
+    columns: tuple[str, str]
+    unit: str
+    """Unit of the columns, for error texts."""
+    to_xy: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    """The two columns -> (N, 2) points [m]."""
+
+
+POINT_COLUMNS = (
+    PointColumns(("x", "y"), "m", lambda x, y: np.column_stack((x, y))),
+    PointColumns(("lat", "lon"), "deg", local_tangent_plane),
+)
+"""Point columns a CSV may have, in order of preference."""
+KNOT_COLUMNS = ("s", "x", "y", "tx", "ty")
+"""Columns of a knots file (``Track.write_knots_csv``), read back with no refit."""
+
+
+class TrackFormat(NamedTuple):
+    """A centreline file format: its name, the suffixes it is recognised by and its reader."""
+
+    name: str
+    suffixes: tuple[str, ...]
+    """Lower-case, with the dot."""
+    read: Callable[[Path], Centreline]
+    """Reads a file; ValueError saying what is wrong (the caller adds the file's name)."""
+
+
+CSV = TrackFormat("CSV", (".csv",), _read_csv_centreline)
+GPX = TrackFormat("GPX", (".gpx",), _read_gpx)
+FORMATS: tuple[TrackFormat, ...] = (CSV, GPX)
+"""Every centreline file format read; :func:`read_centreline` picks one by suffix."""

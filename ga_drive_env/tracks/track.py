@@ -39,8 +39,6 @@ URBAN_LAP_KNOTS_CSV = DATA_DIR / "urban_lap_knots.csv"
 """Knots of the shipped urban lap (:meth:`Track.urban_lap`)."""
 URBAN_LAP_SURVEY_CSV = DATA_DIR / "urban_lap_survey.csv"
 """The simulated survey they were fitted to (``tracks.urban_lap.synthesise_survey``)."""
-TRACK_SUFFIXES = (".csv", ".gpx")
-"""File types :func:`load_track` reads."""
 HAUSDORFF_SAMPLES = 100_000
 """Most curve samples of :meth:`Track.hausdorff` (1 cm steps up to a 1 km lap)."""
 DEFAULT_MARGIN = 1.0
@@ -450,8 +448,8 @@ class Track:
         return dataclasses.replace(track, fit_hausdorff=track.hausdorff(xy[fit.used]))
 
     @classmethod
-    def from_csv(cls, path: str | os.PathLike, **kw: object) -> Track:
-        """Track from a centreline file (CSV or GPX, :mod:`ga_drive_env.tracks.formats`).
+    def from_file(cls, path: str | os.PathLike, **kw: object) -> Track:
+        """Track from a centreline file of any format, by its suffix (:mod:`.formats`).
 
         Knot rows ``s,x,y,tx,ty`` (written by :meth:`write_knots_csv`) are read back exactly,
         with no refit and no gate; points (``x,y`` [m], ``lat,lon`` [deg] projected on the
@@ -465,7 +463,16 @@ class Track:
         Raises:
             ValueError: naming the file, what is wrong and where.
         """
-        line = formats.read_centreline(path)
+        return cls._from_centreline(formats.read_centreline(path), path, kw)
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike, **kw: object) -> Track:
+        """Track from a CSV centreline file, whatever its suffix; else as :meth:`from_file`."""
+        return cls._from_centreline(formats.read_centreline(path, formats.CSV), path, kw)
+
+    @classmethod
+    def _from_centreline(cls, line: formats.Centreline, path: str | os.PathLike,
+                         kw: dict) -> Track:
         kw.setdefault("name", Path(path).stem)
         try:
             if line.knots is not None:
@@ -484,8 +491,6 @@ class Track:
             return cls.from_points(line.xy, **kw)
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
-
-    from_file = from_csv
 
     @classmethod
     def urban_lap(cls) -> Track:
@@ -516,17 +521,16 @@ class Track:
 
 
 def load_track(spec: str | os.PathLike | Track) -> Track:
-    """``"urban_lap"``, the path of a centreline file (:meth:`Track.from_csv`), or a Track."""
+    """``"urban_lap"``, the path of a centreline file (:meth:`Track.from_file`), or a Track."""
     if isinstance(spec, Track):
         return spec
     if isinstance(spec, str) and spec == "urban_lap":
         return Track.urban_lap()
-    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(TRACK_SUFFIXES) and (
-        Path(spec).is_file()
-    ):
-        return Track.from_csv(spec)
-    raise ValueError(f"track must be 'urban_lap', the path of an existing .csv or .gpx file or "
-                     f"a Track, got {spec!r}")
+    if isinstance(spec, (str, os.PathLike)) and Path(spec).suffix.lower() in formats.suffixes() \
+            and Path(spec).is_file():
+        return Track.from_file(spec)
+    raise ValueError(f"track must be 'urban_lap', the path of an existing "
+                     f"{formats.suffixes_text()} file or a Track, got {spec!r}")
 
 
 def _as_points(xy: object, name: str) -> np.ndarray:

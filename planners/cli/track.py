@@ -63,11 +63,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         line = read_centreline(args.file)
         points = line.xy
         if line.knots is not None:  # knots are read back as they are, not fitted
-            track = Track.from_csv(args.file)
+            track = Track.from_file(args.file)
         else:
             kw = {} if args.road_width is None else {"road_width": args.road_width}
-            track = Track.from_csv(args.file, ds=args.ds, smoothing=args.smoothing, gate=gate,
-                                   **kw)
+            track = Track.from_file(args.file, ds=args.ds, smoothing=args.smoothing, gate=gate,
+                                    **kw)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from ga_drive_env.tracks import formats
 from ga_drive_env.tracks.formats import local_tangent_plane, read_centreline
 from ga_drive_env.tracks.track import Track, load_track
 
@@ -158,11 +159,46 @@ def test_broken_gpx_names_the_file(tmp_path):
     path = tmp_path / "bad.gpx"
     path.write_text("<gpx><trk><trkseg><trkpt lat=", encoding="utf-8")
     with pytest.raises(ValueError, match="bad.gpx: not a readable GPX"):
-        Track.from_csv(path)
+        Track.from_file(path)
     empty = tmp_path / "empty.gpx"
     empty.write_text(GPX.format(points=""), encoding="utf-8")
     with pytest.raises(ValueError, match="empty.gpx: no track"):
-        Track.from_csv(empty)
+        Track.from_file(empty)
+
+
+def test_from_csv_reads_csv_only_and_from_file_dispatches_by_suffix(tmp_path):
+    pytest.importorskip("gpxpy")
+    lat, lon = enu_to_geodetic(ring(50.0, 500), 52.52, 13.40)
+    points = "\n".join(f'    <trkpt lat="{a:.9f}" lon="{b:.9f}"></trkpt>'
+                       for a, b in zip(lat, lon, strict=True))
+    gpx = tmp_path / "ride.gpx"
+    gpx.write_text(GPX.format(points=points), encoding="utf-8")
+    with pytest.raises(ValueError, match="ride.gpx: line 2: non-numeric"):
+        Track.from_csv(gpx)  # read as CSV, never as GPX
+    assert Track.from_file(gpx).length == pytest.approx(2 * np.pi * 50.0, rel=1e-4)
+    text = tmp_path / "ring.txt"  # a CSV under another name: from_csv reads it
+    np.savetxt(text, ring(20.0, 400), delimiter=",", header="x,y", comments="")
+    assert Track.from_csv(text).length == pytest.approx(2 * np.pi * 20.0, rel=1e-3)
+    with pytest.raises(ValueError, match=r"ring.txt: .* \.csv or \.gpx, got suffix '\.txt'"):
+        Track.from_file(text)
+
+
+def test_suffixes_and_error_texts_come_from_the_registry(tmp_path, monkeypatch):
+    assert formats.suffixes() == (".csv", ".gpx")
+    assert [f.name for f in formats.FORMATS] == ["CSV", "GPX"]
+    ring_xy = ring(20.0, 400)
+    read_ring = formats.TrackFormat("ring", (".ring",), lambda path: formats.Centreline(
+        ring_xy, None, None, None, {}))
+    monkeypatch.setattr(formats, "FORMATS", (*formats.FORMATS, read_ring))
+    path = tmp_path / "made.ring"
+    path.write_text("anything")
+    assert load_track(path).length == pytest.approx(2 * np.pi * 20.0, rel=1e-3)
+    with pytest.raises(ValueError, match=r"\.csv, \.gpx or \.ring file"):
+        load_track(tmp_path / "missing.ring")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("u,v\n1,2\n")
+    with pytest.raises(ValueError, match=r"needs columns x,y \[m\] or lat,lon \[deg\]"):
+        Track.from_csv(bad)
 
 
 # --- bad files: a ValueError that names the file (#13) -----------------------------------------
