@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import shlex
 import sys
 from collections import Counter
 from collections.abc import Sequence
@@ -37,20 +36,79 @@ from planners.cli.evaluate import check_seeds, check_sweep
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
+from planners.evaluation.provenance import command_line, machine_line
 from planners.evaluation.report import (
+    comparison_table,
+    markdown_table,
     merge_rows,
     metric_rows,
     read_metrics,
     write_metric_rows,
     write_summary,
 )
-from planners.evaluation.results_doc import (
-    machine_line,
-    readme_block,
-    replace_readme_block,
-    results_markdown,
-    write_results_doc,
-)
+
+README_START = "<!-- results:start -->"
+README_END = "<!-- results:end -->"
+
+
+def results_markdown(metrics: Sequence[dict], produced_by: str, figures: dict[str, str],
+                     discussion: str, extra_sections: Sequence[str] = ()) -> str:
+    """docs/results.md: the command, the comparison with the paper, every episode, figures.
+
+    Args:
+        metrics: the metric rows of every episode of the run.
+        produced_by: Markdown naming the exact commands that produced the run and where and
+            when they ran (:func:`planners.evaluation.provenance.machine_line`).
+        figures: caption -> path relative to the document.
+        discussion: hand-written Markdown on what the numbers mean (included verbatim).
+        extra_sections: further Markdown sections (e.g. the highway-env results).
+    """
+    parts = [
+        "# Results",
+        f"Produced by {produced_by}. Every number and figure below comes "
+        "from that run; re-run it to reproduce them (episodes are seeded).",
+        "## The paper's experiments, policy by policy",
+        "Each cell: how the episode ended, the largest |y| [m], time spent beyond the "
+        "planner's 1.75 m bound and the smallest accurate clearance to an obstacle [m].",
+        comparison_table(metrics),
+        "## Every episode",
+        "Columns are documented in the README; `cost` is the closed-loop paper cost "
+        "(sum of stage costs times dt, GA-MPC's weights for every policy).",
+        markdown_table(metrics),
+        "## Figures",
+        *(f"### {caption}\n\n![{caption}]({path})" for caption, path in figures.items()),
+        "## Discussion",
+        discussion.strip(),
+        *extra_sections,
+    ]
+    return "\n\n".join(parts) + "\n"
+
+
+def readme_block(metrics: Sequence[dict], figure: str, produced_by: str) -> str:
+    """The README's results block: one traffic figure and the comparison table of ``metrics``."""
+    return "\n\n".join([
+        README_START,
+        f"![GA-MPC in the traffic scenario]({figure})",
+        f"Results of {produced_by} (details, figures and discussion in "
+        "[docs/results.md](docs/results.md)):",
+        comparison_table(metrics),
+        README_END,
+    ])
+
+
+def replace_readme_block(readme: str, block: str) -> str:
+    """The README text with its results block replaced (ValueError if the markers are gone)."""
+    pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
+    if not pattern.search(readme):
+        raise ValueError(f"README has no {README_START} ... {README_END} block")
+    return pattern.sub(lambda _: block, readme, count=1)
+
+
+def write_results_doc(path: Path, text: str) -> Path:
+    """Write the document, creating its folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
 
 
 def available_policies() -> tuple[str, ...]:
@@ -109,8 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             config = sweep_config(args)
         except ValueError as err:
             p.error(str(err))
-        command = {"command": "python -m scripts.make_results " + shlex.join(
-                       sys.argv[1:] if argv is None else list(argv)),
+        command = {"command": command_line("scripts.make_results", argv),
                    "machine": machine_line()}
         try:
             metrics = run_and_plot(args, config)

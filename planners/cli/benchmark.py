@@ -1,5 +1,8 @@
 """Benchmarks (docs/design.md §12): env steps/s against highway-env, and planner plans/s.
 
+The whole benchmark, installed as ``ga-drive-benchmark`` (``python -m planners.cli.benchmark``
+from a checkout); :func:`time_steps` times any Gymnasium env the same way.
+
 ga-drive-benchmark env        # UrbanLap-v0 and highway-env racetrack-v0, same run
 ga-drive-benchmark vec        # the batched env at N = 1, 16, 64, 256 against the single env
 ga-drive-benchmark planner    # GA-MPC and MPPI plans/s, both cores and one core
@@ -12,7 +15,8 @@ import argparse
 import json
 import os
 import platform
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import gymnasium as gym
@@ -20,10 +24,54 @@ import numba
 import numpy as np
 
 import ga_drive_env
-from ga_drive_env.benchmark import time_steps, time_vector_steps
 
 VEC_SIZES = (1, 16, 64, 256)
 """Batch sizes timed by ``ga-drive-benchmark vec``."""
+
+
+def time_steps(make_env: Callable[[], gym.Env], n_steps: int = 20_000, seed: int = 0,
+               warmup: int = 200) -> float:
+    """Steps per second of ``make_env()`` under uniformly random actions, resets included.
+
+    The first ``warmup`` steps (JIT compilation, caches) are not timed; the action samples
+    are drawn before timing so only ``step``/``reset`` are measured.
+    """
+    env = make_env()
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(1000)]
+    env.reset(seed=seed)
+    for i in range(warmup):
+        _, _, term, trunc, _ = env.step(actions[i % len(actions)])
+        if term or trunc:
+            env.reset()
+    start = time.perf_counter()
+    for i in range(n_steps):
+        _, _, term, trunc, _ = env.step(actions[i % len(actions)])
+        if term or trunc:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    env.close()
+    return n_steps / elapsed
+
+
+def time_vector_steps(make_vec: Callable[[], gym.vector.VectorEnv], n_steps: int = 200,
+                      seed: int = 0, warmup: int = 20) -> float:
+    """Car steps per second (batch steps times cars) of ``make_vec()`` under random actions.
+
+    Autoresets happen inside the timed steps, as in training.
+    """
+    env = make_vec()
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(50)]
+    env.reset(seed=seed)
+    for i in range(warmup):
+        env.step(actions[i % len(actions)])
+    start = time.perf_counter()
+    for i in range(n_steps):
+        env.step(actions[i % len(actions)])
+    elapsed = time.perf_counter() - start
+    env.close()
+    return n_steps * env.num_envs / elapsed
 
 
 def bench_env(n_steps: int, highway_steps: int) -> dict:

@@ -1,4 +1,4 @@
-"""Training progress for :func:`planners.training.train.train`: a tqdm bar and learning-curve figures.
+"""Training progress for :func:`planners.training.train.train`: a tqdm bar, learning curves.
 
 Imported only while training (it needs stable-baselines3 at import time).
 """

@@ -10,7 +10,7 @@ import pytest
 from ga_drive_env.friction import FrictionPatch, FrictionProfile
 from ga_drive_env.state import IX_S, NX
 from planners.evaluation.episode import EpisodeResult, EpisodeSpec
-from planners.evaluation.friction_study import (
+from scripts.friction_study import (
     FrictionStudyConfig,
     Stretch,
     adaptive_twin,
