@@ -96,3 +96,19 @@ def test_sb3_adapter_restarts_ended_cars_with_the_terminal_observation_in_info()
         assert infos[i]["terminal_observation"].shape == obs[i].shape
         assert not np.array_equal(infos[i]["terminal_observation"], obs[i])
     np.testing.assert_array_equal(obs, first)  # not randomised: the new episode starts alike
+
+
+def test_running_the_shipped_policy_imports_nothing_of_training():
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym, ga_drive_env\n"
+            "from planners import PolicyContext, make_policy\n"
+            "env = gym.make(ga_drive_env.ENV_ID, time_limit=0.2)\n"
+            "make_policy('ppo', PolicyContext.from_env(env))\n"
+            "print(sorted(m for m in sys.modules if m.startswith(('planners.training', "
+            "'planners.rl.vec_env'))))\n"
+            "print('planners.rl.policy' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split("\n")
+    assert out[:2] == ["[]", "True"]

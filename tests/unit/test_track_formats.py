@@ -142,14 +142,18 @@ GPX = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def test_gpx_track_is_read_and_fitted(tmp_path):
-    pytest.importorskip("gpxpy")
-    lat, lon = enu_to_geodetic(ring(50.0, 500), 52.52, 13.40)
+def write_gpx_ring(path, radius=50.0):
+    """A GPX track of a ring in Berlin (with elevations, which are ignored)."""
+    lat, lon = enu_to_geodetic(ring(radius, 500), 52.52, 13.40)
     points = "\n".join(f'    <trkpt lat="{a:.9f}" lon="{b:.9f}"><ele>34.0</ele></trkpt>'
                        for a, b in zip(lat, lon, strict=True))
-    path = tmp_path / "ride.gpx"
     path.write_text(GPX.format(points=points), encoding="utf-8")
-    track = load_track(path)
+    return path
+
+
+def test_gpx_track_is_read_and_fitted(tmp_path):
+    pytest.importorskip("gpxpy")
+    track = load_track(write_gpx_ring(tmp_path / "ride.gpx"))
     assert track.name == "ride"
     assert track.length == pytest.approx(2 * np.pi * 50.0, rel=1e-4)
 
@@ -168,11 +172,7 @@ def test_broken_gpx_names_the_file(tmp_path):
 
 def test_from_csv_reads_csv_only_and_from_file_dispatches_by_suffix(tmp_path):
     pytest.importorskip("gpxpy")
-    lat, lon = enu_to_geodetic(ring(50.0, 500), 52.52, 13.40)
-    points = "\n".join(f'    <trkpt lat="{a:.9f}" lon="{b:.9f}"></trkpt>'
-                       for a, b in zip(lat, lon, strict=True))
-    gpx = tmp_path / "ride.gpx"
-    gpx.write_text(GPX.format(points=points), encoding="utf-8")
+    gpx = write_gpx_ring(tmp_path / "ride.gpx")
     with pytest.raises(ValueError, match="ride.gpx: line 2: non-numeric"):
         Track.from_csv(gpx)  # read as CSV, never as GPX
     assert Track.from_file(gpx).length == pytest.approx(2 * np.pi * 50.0, rel=1e-4)
