@@ -19,11 +19,11 @@ from planners.errors import ConfigError
 from planners.evaluation.pool import BACKENDS, worker_count
 from planners.evaluation.sweep import RunOptions
 from planners.extras import missing_extra
-from planners.rl.train import TrainConfig
+from planners.training.train import TrainConfig
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command line; defaults are :class:`~planners.rl.train.TrainConfig`'s."""
+    """The command line; defaults are :class:`~planners.training.train.TrainConfig`'s."""
     d = TrainConfig()
     p = argparse.ArgumentParser(prog="ga-drive-train", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -97,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def run(args: argparse.Namespace, options: RunOptions, runs: Sequence[TrainConfig]) -> int:
     """Train the runs, print each one's result, the failures and the seeds' summary."""
-    from planners.rl.study import seed_summary, train_runs
+    from planners.training.runs import seed_summary, train_runs
 
     workers = options.sweep_workers(len(runs))
     if options.backend == "pool":
