@@ -104,8 +104,11 @@ class FrictionProfile:
 
 
 def write_friction(profile: FrictionProfile, world, i: int) -> None:
-    """Write ``profile`` as car ``i``'s road friction in ``world``
-    (:class:`~ga_drive_env.kernels.episode.World`, with room for its breakpoints)."""
+    """Write ``profile`` as car ``i``'s road friction in ``world``.
+
+    ``world`` is a :class:`~ga_drive_env.kernels.episode.World` with room for the profile's
+    breakpoints.
+    """
     s_b, mu_b = profile.breakpoints()
     b = s_b.shape[0]
     world.mu_base[i] = profile.base

@@ -21,7 +21,7 @@ Autoreset follows Gymnasium 1.x (``autoreset_mode``, also in ``metadata``):
   False and the reset info.
 * ``SAME_STEP``: the ending step resets the sub-env at once; it returns the new episode's
   first observation, with the last one in ``info["final_obs"]`` and the last info in
-  ``info["final_info"]`` (the SB3 adapter, ``planners.rl.vec_env``, uses this mode).
+  ``info["final_info"]`` (the SB3 adapter, ``planners.training.vec_env``, uses this mode).
 
 A new episode of a sub-env is seeded like the single env: ``reset(seed=s)`` seeds sub-env i
 with ``s + i``; autoresets continue each sub-env's own random stream.

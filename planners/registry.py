@@ -16,13 +16,13 @@ A policy string is ``NAME`` or ``NAME:ARG``, split at the first colon:
 * a policy of another package, registered under its name in the entry-point group
   :data:`ENTRY_POINT_GROUP` (``NAME`` or ``NAME:field=value,...``), or named by where it is,
   ``MODULE:FACTORY`` or ``MODULE:FACTORY:field=value,...`` (``MODULE`` a dotted module path,
-  ``FACTORY`` an attribute of it; a string of that form is read so, before an entry point's
-  name, whenever ``FACTORY`` is a dotted name and ``MODULE`` is not one of ours). Either one is a :class:`PolicyEntry` (options checked
-  against its config dataclass, as for ours) or a plain factory ``factory(context,
-  **options) -> Policy`` (options checked against its signature, values as the factory takes
-  them). It is looked up again in each worker process or Ray task, so it must be importable
-  there too (installed, or on ``PYTHONPATH``); docs/extending.md §2. A name of ours is never
-  replaced by an entry point of the same name.
+  ``FACTORY`` an attribute of it; a string of that form is read so, before an entry point's name,
+  whenever ``FACTORY`` is a dotted name and ``MODULE`` is not one of ours). Either one is a
+  :class:`PolicyEntry` (options checked against its config dataclass, as for ours) or a plain
+  factory ``factory(context, **options) -> Policy`` (options checked against its signature, values
+  as the factory takes them). It is looked up again in each worker process or Ray task, so it must
+  be importable there too (installed, or on ``PYTHONPATH``); docs/extending.md §2. A name of ours
+  is never replaced by an entry point of the same name.
 
 A value is read as a bool (``true`` / ``false``, any case), else an int (``100``), else a
 float (``0.8``, ``1e-3``), else a string. Its type is then checked against the field's

@@ -29,12 +29,12 @@ from numba import njit, prange
 
 from ga_drive_env.kernels.action import input_rates
 from ga_drive_env.kernels.chs import TrackTable, width_offsets
-from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.kernels.observation import build_observation
+from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.kernels.reward import NR, RewardKernelParams, reward_terms_at
 from ga_drive_env.kernels.step import RUNNING, WORK_ROWS, control_step
-from ga_drive_env.state import IX_DELTA, IX_S, IX_TAU, NU, NX
 from ga_drive_env.kernels.vehicle import VehicleKernelParams
+from ga_drive_env.state import IX_DELTA, IX_S, IX_TAU, NU, NX
 
 if TYPE_CHECKING:  # the shell's type, not imported at run time: kernels import kernels only
     from ga_drive_env.cost import CostKernelParams

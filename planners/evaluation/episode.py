@@ -214,8 +214,10 @@ def obstacle_names(env: gym.Env) -> tuple[str, ...]:
 
 
 def bridge_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
-    """What an episode on a highway-env scene adds to its metrics (``HIGHWAY_COLUMNS`` of
-    :mod:`planners.evaluation.highway`, ``completed`` and ``off_road`` by highway-env's rules).
+    """What an episode on a highway-env scene adds to its metrics.
+
+    The ``HIGHWAY_COLUMNS`` of :mod:`planners.evaluation.highway`, ``completed`` and
+    ``off_road`` by highway-env's rules.
 
     ``completed``: the whole duration driven; ``off_road``: the CoG left the road;
     ``highway_off_road_steps``: steps where highway-env's own ``on_road`` is False;

@@ -8,8 +8,8 @@ Results do not depend on the backend, the worker count or the thread count: ever
 is seeded and built from scratch, and a plan is identical for any thread count.
 
 Failures: a job that raises is recorded as a :class:`~planners.evaluation.jobs.JobFailure`
-naming its label (its configuration) and does not stop the others. A pool worker that dies (killed, out of
-memory) breaks the pool; the unfinished jobs then run again in a new pool, up to
+naming its label (its configuration) and does not stop the others. A pool worker that dies
+(killed, out of memory) breaks the pool; the unfinished jobs then run again in a new pool, up to
 :data:`POOL_RETRIES` times. Ray retries a task whose worker died itself
 (:mod:`planners.evaluation.ray_backend`); neither backend retries a job that raised.
 

@@ -108,7 +108,7 @@ class RunOptions:
 
     @property
     def job_threads(self) -> int:
-        """numba threads of each episode."""
+        """Numba threads of each episode."""
         return self.threads or DEFAULT_THREADS
 
     @property

@@ -1,6 +1,6 @@
 """Train PPO or SAC (stable-baselines3) on the batched urban-lap env.
 
-The training envs are one :class:`~planners.rl.vec_env.Sb3BatchedEnv`: ``n_envs`` cars
+The training envs are one :class:`~planners.training.vec_env.Sb3BatchedEnv`: ``n_envs`` cars
 stepped in one compiled call, no Dummy/SubprocVecEnv. Car i drives scenario
 ``scenarios[i % len(scenarios)]`` on friction ``mus[i % len(mus)]``, every episode from a
 random start with random v_ref and obstacle placements (a curriculum over start states,
@@ -147,8 +147,8 @@ def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from planners.training.vec_env import Sb3BatchedEnv
     from planners.training.progress import TqdmCallback, plot_learning_curve
-    from planners.rl.vec_env import Sb3BatchedEnv
 
     torch.set_num_threads(1)  # small MLPs: more threads only add contention on 2 cores
     out = Path(cfg.out)

@@ -9,8 +9,8 @@ from conftest import TableTrack, circle_table, step_info, straight_table
 from ga_drive_env.kernels.cost import trajectory_cost
 from ga_drive_env.vehicle import VehicleParams
 from planners.base import Plan, SupportsPlan
+from planners.cli.benchmark import time_plans
 from planners.context import PolicyContext
-from planners.evaluation.timing import time_plans
 from planners.ga_mpc import GAConfig, GaMpcPolicy, shift_ramp
 from planners.problem import PlanningProblem
 

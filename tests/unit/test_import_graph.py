@@ -106,7 +106,8 @@ def test_a_circle_through_any_import_form_is_found(tmp_path, statement):
     evaluation.mkdir(parents=True)
     (tmp_path / PACKAGE / "__init__.py").write_text("")
     (evaluation / "__init__.py").write_text("")
-    (evaluation / "pool.py").write_text("def run_jobs():\n    from planners.evaluation import ray\n")
+    (evaluation / "pool.py").write_text(
+        "def run_jobs():\n    from planners.evaluation import ray\n")
     (evaluation / "ray.py").write_text(f"def task():\n    {statement}\n")
     (evaluation / "other.py").write_text("from planners.evaluation.pool import run_jobs\n")
     graph = import_graph(tmp_path, PACKAGE)

@@ -179,7 +179,7 @@ def test_config_rejects_bad_values(field, value):
 
 
 def test_study_scores_every_planner_against_ipopt(straight_context):
-    from planners.evaluation.optimality import (
+    from scripts.optimality_gap import (
         GapStudyConfig,
         SampledState,
         _Planners,
@@ -205,8 +205,8 @@ def test_study_scores_every_planner_against_ipopt(straight_context):
 
 
 def test_study_mppi_plans_at_the_configured_temperature(straight_context):
-    from planners.evaluation.optimality import GapStudyConfig, SampledState, _Planners
     from planners.mppi import MPPIConfig
+    from scripts.optimality_gap import GapStudyConfig, SampledState, _Planners
 
     assert GapStudyConfig().mppi_temperature == MPPIConfig().temperature
     x0 = start_state(straight_context.track, 100.0, 7.0, y=0.5)

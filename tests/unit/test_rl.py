@@ -78,7 +78,7 @@ def test_shipped_model_drives_deterministically():
 
 
 def test_sb3_adapter_restarts_ended_cars_with_the_terminal_observation_in_info():
-    from planners.rl.vec_env import Sb3BatchedEnv
+    from planners.training.vec_env import Sb3BatchedEnv
 
     vec = Sb3BatchedEnv(2, per_env=[{"scenario": "lap"}, {"scenario": "parked"}],
                         time_limit=0.5)
@@ -106,8 +106,7 @@ def test_running_the_shipped_policy_imports_nothing_of_training():
             "from planners import PolicyContext, make_policy\n"
             "env = gym.make(ga_drive_env.ENV_ID, time_limit=0.2)\n"
             "make_policy('ppo', PolicyContext.from_env(env))\n"
-            "print(sorted(m for m in sys.modules if m.startswith(('planners.training', "
-            "'planners.rl.vec_env'))))\n"
+            "print(sorted(m for m in sys.modules if m.startswith('planners.training')))\n"
             "print('planners.rl.policy' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split("\n")

@@ -19,8 +19,8 @@ from ga_drive_env.kernels.step import (
     control_step,
     status_of,
 )
-from ga_drive_env.state import IX_PSI, IX_VX, IX_VY, IX_Y, NX
 from ga_drive_env.reward import RewardWeights
+from ga_drive_env.state import IX_PSI, IX_VX, IX_VY, IX_Y, NX
 from ga_drive_env.vehicle import VehicleParams
 
 HALF_WIDTH = 2.75
