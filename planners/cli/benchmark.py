@@ -122,10 +122,6 @@ class PlanTiming:
     n_rollouts: int
     v: float
 
-    def as_dict(self) -> dict:
-        """The fields as a plain dict, for JSON."""
-        return asdict(self)
-
 
 def _best_of(fn, n_plans: int, repeats: int) -> float:
     """Smallest mean time of ``fn`` over ``repeats`` batches of ``n_plans`` calls [s]."""
@@ -269,10 +265,6 @@ class RealTimeTiming:
     max_ms: float
     real_time_factor: float
 
-    def as_dict(self) -> dict:
-        """The fields as a plain dict, for JSON."""
-        return asdict(self)
-
 
 def time_closed_loop(policy: str = "ga-mpc", scenario: str = "lap", v_ref: float = 8.0,
                      n_threads: int | None = None, busy: int = 0,
@@ -359,12 +351,12 @@ def bench_planner(n_plans: int) -> list[dict]:
     rows = []
     for threads in (os.cpu_count(), 1):
         for planner in PLANNERS:
-            rows.append(time_plans(planner, n_plans=n_plans, n_threads=threads).as_dict())
+            rows.append(asdict(time_plans(planner, n_plans=n_plans, n_threads=threads)))
     return rows
 
 
 def _realtime_row(policy: str, n_threads: int, busy: int) -> dict:
-    return time_closed_loop(policy, n_threads=n_threads, busy=busy).as_dict()
+    return asdict(time_closed_loop(policy, n_threads=n_threads, busy=busy))
 
 
 def bench_realtime(policy: str = "ga-mpc") -> list[dict]:

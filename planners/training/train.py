@@ -147,8 +147,8 @@ def train(cfg: TrainConfig, progress: bool = True) -> TrainResult:
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from planners.training.vec_env import Sb3BatchedEnv
     from planners.training.progress import TqdmCallback, plot_learning_curve
+    from planners.training.vec_env import Sb3BatchedEnv
 
     torch.set_num_threads(1)  # small MLPs: more threads only add contention on 2 cores
     out = Path(cfg.out)
