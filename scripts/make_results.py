@@ -5,9 +5,9 @@
     python -m scripts.make_results --rebuild    # the documents again, from docs/results/
     python -m scripts.make_results --add --policy nmpc --scenario lap parked traffic
 
-Runs the paper's four experiments (lap, friction, parked, traffic at the paper's speeds and
-frictions) for ga-mpc, mppi and pure-pursuit, and for the shipped PPO policy when the rl
-extra is installed; hand-written discussion comes from docs/discussion.md, the highway-env
+Runs every scenario of ``ga_drive_env.SCENARIO_NAMES`` (the paper's experiments and ours,
+at the speeds and frictions of their data) for ga-mpc, mppi and pure-pursuit, and for the
+shipped PPO policy when the rl extra is installed; hand-written discussion comes from docs/discussion.md, the highway-env
 section from docs/highway/results.md. ``--rebuild`` runs nothing: it writes results.md and
 the README block again from the last run's metrics.json and run.json (after editing the
 discussion), with that run's command and machine. ``--add`` runs only the given policies
