@@ -4,6 +4,10 @@ ga-drive-train --out results/train_ppo                        # the shipped PPO 
 ga-drive-train --seeds 0 1 2 --workers 2 --out results/train_seeds   # one run per seed
 ga-drive-train --seeds 0 1 2 --backend ray --out results/train_seeds  # one Ray task per seed
 ga-drive-train --algorithm sac --timesteps 300000 --n-envs 4 --out results/train_sac
+ga-drive-train --resume results/train_ppo      # continue an interrupted run from its checkpoint
+
+Ctrl-C stops a run at the next step and writes its checkpoint and training.json (exit 130);
+--resume continues it with its own config (only --timesteps may change the target).
 """
 
 from __future__ import annotations
@@ -19,7 +23,40 @@ from planners.errors import ConfigError
 from planners.evaluation.pool import BACKENDS, worker_count
 from planners.evaluation.sweep import RunOptions
 from planners.extras import missing_extra
-from planners.training.train import TrainConfig
+from planners.training.train import TrainConfig, evaluation_schedule, resume_config
+
+OPTION_FIELDS = {"algorithm": "algorithm", "timesteps": "total_timesteps", "n_envs": "n_envs",
+                 "scenarios": "scenarios", "mus": "mus", "v_ref_range": "v_ref_range",
+                 "action_mode": "action_mode", "reward": "reward", "seed": "seed",
+                 "eval_freq": "eval_freq", "n_steps": "n_steps", "batch_size": "batch_size"}
+"""Option dest -> the TrainConfig field it sets."""
+NOT_WITH_RESUME = ("seeds", "out", "overwrite", "workers", "backend", "ray_address")
+"""Options --resume refuses: the run continues in its own folder, in this process."""
+CPU_WHEEL = "pip install torch --index-url https://download.pytorch.org/whl/cpu"
+"""The install line of torch's CPU build."""
+
+
+def torch_build_lines(version: str, cuda: str | None, gpu_found: bool) -> list[str]:
+    """The line naming the torch build, and a warning for a CUDA build without a GPU.
+
+    Args:
+        version: ``torch.__version__``.
+        cuda: ``torch.version.cuda`` (None for a CPU build).
+        gpu_found: ``torch.cuda.is_available()``.
+    """
+    build = "CPU build" if cuda is None else f"CUDA {cuda} build"
+    lines = [f"torch {version} ({build})"]
+    if cuda is not None and not gpu_found:
+        lines.append(f"warning: this CUDA build of torch finds no GPU; training runs on the "
+                     f"CPU either way, and the CPU build is a far smaller install: {CPU_WHEEL}")
+    return lines
+
+
+def torch_build_report() -> list[str]:
+    """:func:`torch_build_lines` of the installed torch."""
+    import torch
+
+    return torch_build_lines(torch.__version__, torch.version.cuda, torch.cuda.is_available())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -54,8 +91,52 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=int, default=d.batch_size)
     p.add_argument("--out", default=d.out, help="output folder (must not exist)")
     p.add_argument("--overwrite", action="store_true", help="write into an existing --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--resume", metavar="RUN_FOLDER",
+                   help="continue the run in RUN_FOLDER from its checkpoint, with its config "
+                        "(a training option given too must match it; --timesteps may raise "
+                        "the target)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no evaluation lines")
     return p
+
+
+def given_options(argv: Sequence[str] | None) -> set[str]:
+    """The dests of the options given on the command line (not left at their default)."""
+    bare = build_parser()
+    for action in bare._actions:
+        action.default = argparse.SUPPRESS
+    return set(vars(bare.parse_args(argv)))
+
+
+def resumed_run(p: argparse.ArgumentParser, args: argparse.Namespace,
+                given: set[str]) -> TrainConfig:
+    """The config of ``--resume``'s run; exits 2 on an option that contradicts it."""
+    refused = sorted(given & set(NOT_WITH_RESUME))
+    if refused:
+        p.error(f"--resume continues the run in its own folder: "
+                f"--{refused[0].replace('_', '-')} does not apply")
+    try:
+        cfg, done = resume_config(Path(args.resume))
+    except ValueError as err:
+        p.error(f"--resume: {err}")
+    for dest in sorted(given & set(OPTION_FIELDS) - {"timesteps"}):
+        value = _field_value(getattr(args, dest))
+        if value != getattr(cfg, OPTION_FIELDS[dest]):
+            p.error(f"--{dest.replace('_', '-')} {value} differs from the run's "
+                    f"{getattr(cfg, OPTION_FIELDS[dest])} (--resume keeps the run's config; "
+                    "only --timesteps may change)")
+    if "timesteps" in given:
+        try:
+            cfg = dataclasses.replace(cfg, total_timesteps=args.timesteps)
+        except (TypeError, ValueError) as err:
+            p.error(str(err))
+    if cfg.total_timesteps <= done:
+        p.error(f"--resume: {args.resume} is at step {done} of its {cfg.total_timesteps}; "
+                f"pass --timesteps above {done} to train on")
+    return cfg
+
+
+def _field_value(value):
+    return tuple(value) if isinstance(value, list) else value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -63,28 +144,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = build_parser()
     args = p.parse_args(argv)
     command = "ga-drive-train " + shlex.join(sys.argv[1:] if argv is None else list(argv))
-    try:
-        cfg = TrainConfig(algorithm=args.algorithm, total_timesteps=args.timesteps,
-                          n_envs=args.n_envs, scenarios=tuple(args.scenarios),
-                          mus=tuple(args.mus), v_ref_range=tuple(args.v_ref_range),
-                          action_mode=args.action_mode, reward=args.reward, seed=args.seed,
-                          eval_freq=args.eval_freq, n_steps=args.n_steps,
-                          batch_size=args.batch_size, out=args.out,
-                          extra={"command": command})
-        seeds = [args.seed] if args.seeds is None else args.seeds
-        runs = [dataclasses.replace(cfg, seed=s, out=str(Path(args.out) / f"seed{s}"))
-                for s in seeds] if args.seeds is not None else [cfg]
-    except (TypeError, ValueError) as err:
-        p.error(str(err))
-    if args.seeds is not None and len(set(args.seeds)) != len(args.seeds):
-        p.error(f"--seeds must be distinct (one folder per seed), got {args.seeds}")
+    if args.resume is not None:
+        runs = [resumed_run(p, args, given_options(argv))]
+    else:
+        try:
+            cfg = TrainConfig(**{field: _field_value(getattr(args, dest))
+                                 for dest, field in OPTION_FIELDS.items()},
+                              out=args.out, extra={"command": command})
+            runs = [dataclasses.replace(cfg, seed=s, out=str(Path(args.out) / f"seed{s}"))
+                    for s in args.seeds] if args.seeds is not None else [cfg]
+        except (TypeError, ValueError) as err:
+            p.error(str(err))
+        if args.seeds is not None and len(set(args.seeds)) != len(args.seeds):
+            p.error(f"--seeds must be distinct (one folder per seed), got {args.seeds}")
+        if Path(args.out).exists() and not args.overwrite:
+            p.error(f"--out {args.out} exists; choose a new folder or pass --overwrite")
     try:
         options = RunOptions(workers=args.workers, backend=args.backend,
                              ray_address=args.ray_address, progress=not args.quiet)
     except ConfigError as err:
         p.error(err.named(f"--{err.field.replace('_', '-')}"))
-    if Path(args.out).exists() and not args.overwrite:
-        p.error(f"--out {args.out} exists; choose a new folder or pass --overwrite")
     missing = missing_extra("rl", "ga-drive-train")
     if missing:
         p.exit(2, f"{missing}\n")
@@ -99,6 +178,12 @@ def run(args: argparse.Namespace, options: RunOptions, runs: Sequence[TrainConfi
     """Train the runs, print each one's result, the failures and the seeds' summary."""
     from planners.training.runs import seed_summary, train_runs
 
+    for line in torch_build_report():
+        print(line, file=sys.stderr)
+    resume = args.resume is not None
+    start = resume_config(Path(args.resume))[1] if resume else 0
+    print(("resuming at step " + str(start) + ": " if resume else "")
+          + evaluation_schedule(runs[0], start), file=sys.stderr)
     workers = options.sweep_workers(len(runs))
     if options.backend == "pool":
         used = worker_count(workers, len(runs))
@@ -109,20 +194,27 @@ def run(args: argparse.Namespace, options: RunOptions, runs: Sequence[TrainConfi
               file=sys.stderr)
     try:
         results = train_runs(runs, workers=workers, progress=options.progress,
-                             backend=options.backend, ray_address=options.ray_address)
+                             backend=options.backend, ray_address=options.ray_address,
+                             resume=resume)
     except ConnectionError as err:  # Ray: no cluster at the address
         print(f"ga-drive-train: error: {err}", file=sys.stderr)
         return 2
+    finished = [r for r in results if not r.interrupted]
     for r in results:
-        print(f"{r.out}: {r.timesteps} steps in {r.wall_time_s:.0f} s "
-              f"({r.steps_per_s:.0f} steps/s); best model {r.best_model}")
+        if r.interrupted:  # the bar is closed: this starts on its own line
+            print(f"interrupted at step {r.timesteps} of {runs[0].total_timesteps}: "
+                  f"checkpoint {r.final_model}, {r.out / 'training.json'}; continue with "
+                  f"ga-drive-train --resume {shlex.quote(str(r.out))}", file=sys.stderr)
+        else:
+            print(f"{r.out}: {r.timesteps} steps in {r.wall_time_s:.0f} s "
+                  f"({r.steps_per_s:.0f} steps/s); best model {r.best_model}")
     for failure in results.failures:
         print(f"failed: {failure}\n{failure.traceback}", file=sys.stderr)
     if results.interrupted:
-        print(f"interrupted: {len(results)} of {len(runs)} runs finished", file=sys.stderr)
-    if args.seeds is not None and results:
-        print(seed_summary(results, Path(args.out)))
-    if results.interrupted:
+        print(f"interrupted: {len(finished)} of {len(runs)} runs finished", file=sys.stderr)
+    if args.seeds is not None and finished:
+        print(seed_summary(finished, Path(args.out)))
+    if results.interrupted or len(finished) < len(results):
         return 130
     return 1 if results.failures else 0
 

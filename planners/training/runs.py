@@ -61,7 +61,8 @@ def _landed(result: TrainResult, files: dict[str, bytes] | None, out: Path) -> T
 
 
 def train_runs(runs: Sequence[TrainConfig], workers: int = 1, progress: bool = True, *,
-               backend: str = "pool", ray_address: str | None = None) -> JobResults:
+               backend: str = "pool", ray_address: str | None = None,
+               resume: bool = False) -> JobResults:
     """Train each run; one at a time here, ``workers`` at a time in a pool, or on Ray.
 
     Args:
@@ -70,14 +71,19 @@ def train_runs(runs: Sequence[TrainConfig], workers: int = 1, progress: bool = T
         progress: a bar (of steps for a single run here, of runs otherwise).
         backend: ``"pool"`` or ``"ray"`` (:func:`planners.evaluation.pool.run_jobs`).
         ray_address: the Ray cluster (default ``RAY_ADDRESS``, else a local Ray).
+        resume: continue the one run from its checkpoint, in this process.
 
     Returns:
-        The finished runs' results in run order, with ``interrupted`` and ``failures``.
+        The runs' results in run order, with ``interrupted`` and ``failures``; a single run
+        in this process stops at Ctrl-C with its checkpoint (its result ``interrupted``).
     """
     labels = [f"seed {cfg.seed} ({cfg.out})" for cfg in runs]
+    if resume and (backend != "pool" or len(runs) != 1):
+        raise ValueError(f"resume continues one run in this process, got {len(runs)} runs "
+                         f"on backend {backend!r}")
     if backend == "pool" and len(runs) == 1:
         try:
-            return JobResults([train(runs[0], progress=progress)])
+            return JobResults([train(runs[0], progress=progress, resume=resume)])
         except KeyboardInterrupt:
             return JobResults([], interrupted=True)
     if backend == "pool":

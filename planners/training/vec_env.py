@@ -4,7 +4,10 @@ SB3 wants the episode's last observation in ``infos[i]["terminal_observation"]``
 next episode's first observation returned in its place, i.e. Gymnasium's ``SAME_STEP``
 autoreset; the batched env runs in that mode here. ``infos[i]["TimeLimit.truncated"]`` is
 set on truncation (lap complete or time limit) without termination, so SB3 bootstraps the
-value there instead of treating the end as a failure. Imported only with the ``rl`` extra.
+value there instead of treating the end as a failure. An ended car's info also holds
+``is_success`` (the lap was completed; SB3's evaluation counts it) and ``env_steps``, the
+env steps of all cars so far (the monitor records it, so that learning curves are drawn
+against steps). Imported only with the ``rl`` extra.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ class Sb3BatchedEnv(VecEnv):
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions = np.zeros((num_envs, 2), dtype=np.float32)
+        self.env_steps = 0
+        """Env steps of all cars so far [-]; a resumed run sets it to the checkpoint's."""
 
     def reset(self) -> np.ndarray:
         """Reset every car with the seeds given to :meth:`seed` (then forget them)."""
@@ -50,12 +55,15 @@ class Sb3BatchedEnv(VecEnv):
     def step_wait(self):
         """One batched step; ended cars restart at once (``terminal_observation`` in info)."""
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        self.env_steps += self.num_envs
         dones = terminated | truncated
         infos: list[dict] = [{} for _ in range(self.num_envs)]
         for j, i in enumerate(np.flatnonzero(dones)):  # final_info lists the ended cars
+            termination = info["final_info"][j]["termination"]
             infos[i] = {"terminal_observation": info["final_obs"][i],
                         "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
-                        "termination": info["final_info"][j]["termination"]}
+                        "termination": termination, "is_success": termination == "lap_complete",
+                        "env_steps": self.env_steps}
         return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
