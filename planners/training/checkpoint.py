@@ -22,6 +22,8 @@ import numpy as np
 from ga_drive_env.config import EnvConfig
 from planners.rl.model_file import MAX_FILE_BYTES, read_metadata, save_policy
 
+RECORD = "training.json"
+"""A run's record: status, steps, timing, config (rewritten with every checkpoint)."""
 FOLDER = "checkpoint"
 """The checkpoint's folder inside a run's folder."""
 MODEL = "model.zip"

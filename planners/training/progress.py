@@ -14,7 +14,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from tqdm.auto import tqdm
 
-from planners.training.train import RECORD, TrainConfig, eval_interval
+from planners.training.checkpoint import RECORD
 
 _RESUMED_MONITOR = re.compile(r"train-from(\d+)\.monitor\.csv")
 
@@ -55,20 +55,24 @@ class TqdmCallback(BaseCallback):
 class Evaluation(EvalCallback):
     """SB3's periodic deterministic evaluation, on the run's absolute step count.
 
-    A resumed run (``start`` > 0) keeps the evaluations up to its checkpoint (from
-    ``evaluations.npz``), their best mean return, and evaluates at the same steps as the
-    uninterrupted run would (every :func:`~planners.training.train.eval_interval`).
+    Args:
+        eval_env: one car per evaluation episode.
+        run: the run's folder (``evaluations.npz`` is written there).
+        n_envs: cars of the training env.
+        every: env steps between evaluations, a multiple of ``n_envs``.
+        start: the step the run (re)starts at. A resumed run keeps the evaluations up to
+            its checkpoint (from ``evaluations.npz``) and their best mean return, and
+            evaluates at the same steps as the uninterrupted run would.
+        on_new_best, after: called on a new best mean return, after every evaluation.
     """
 
-    def __init__(self, eval_env, cfg: TrainConfig, start: int, on_new_best: BaseCallback,
-                 after: BaseCallback) -> None:
-        out = Path(cfg.out)
+    def __init__(self, eval_env, run: Path, n_envs: int, every: int, start: int,
+                 on_new_best: BaseCallback, after: BaseCallback) -> None:
         super().__init__(eval_env, callback_on_new_best=on_new_best, callback_after_eval=after,
-                         log_path=str(out), eval_freq=eval_interval(cfg) // cfg.n_envs,
-                         n_eval_episodes=len(cfg.eval_scenarios), deterministic=True,
-                         verbose=0)
-        self.n_calls = start // cfg.n_envs  # the run's env steps are always whole car steps
-        saved = out / "evaluations.npz"
+                         log_path=str(run), eval_freq=every // n_envs,
+                         n_eval_episodes=eval_env.num_envs, deterministic=True, verbose=0)
+        self.n_calls = start // n_envs  # the run's env steps are always whole car steps
+        saved = run / "evaluations.npz"
         if start and saved.exists():
             data = np.load(saved)
             kept = data["timesteps"] <= start
@@ -87,11 +91,11 @@ def evaluation_label(scenarios, v_ref: float) -> str:
     return f"{', '.join(scenarios)} at {v_ref:g} m/s"
 
 
-def evaluation_line(evaluation: EvalCallback, cfg: TrainConfig) -> str:
-    """One line of the evaluation just run: step, mean return, laps completed."""
+def evaluation_line(evaluation: EvalCallback, label: str) -> str:
+    """One line of the evaluation just run: step, mean return of ``label``, laps completed."""
     returns = evaluation.evaluations_results[-1]
     line = (f"evaluation at step {evaluation.evaluations_timesteps[-1]}: mean return "
-            f"{np.mean(returns):.1f} of {evaluation_label(cfg.eval_scenarios, cfg.eval_v_ref)}")
+            f"{np.mean(returns):.1f} of {label}")
     if len(evaluation.evaluations_successes) == len(evaluation.evaluations_results):
         line += (f", {int(np.sum(evaluation.evaluations_successes[-1]))}/{len(returns)} "
                  "laps completed")
@@ -161,7 +165,7 @@ def learning_curve_figure(run: Path):
                  f"{record['timesteps']} of {record['target_timesteps']} steps", fontsize=9)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     return fig
 
 

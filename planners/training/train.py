@@ -44,9 +44,15 @@ from ga_drive_env.config import V_REF_MAX, EnvConfig
 from ga_drive_env.reward import REWARD_MODES
 from ga_drive_env.scenarios import scenarios as shipped_scenarios
 from planners.rl.model_file import ALGORITHMS, save_policy
+from planners.training.checkpoint import (
+    FOLDER,
+    MODEL,
+    RECORD,
+    load_checkpoint,
+    replace_atomically,
+    save_checkpoint,
+)
 
-RECORD = "training.json"
-"""A run's record: status, steps, timing, config (rewritten at every checkpoint)."""
 OUTPUTS = ("best_model.zip", "final_model.zip", "evaluations.npz", RECORD,
            "learning_curve.png")
 """The files of a run, removed when a new run starts in an existing folder."""
@@ -242,8 +248,6 @@ def resume_config(run: Path) -> tuple[TrainConfig, int]:
         ValueError: naming the file, without a record or a checkpoint, or for a SAC run
             (its replay buffer is not in the checkpoint).
     """
-    from planners.training.checkpoint import FOLDER, MODEL
-
     record = read_record(run)
     stored = {k: tuple(v) if isinstance(v, list) else v for k, v in record["config"].items()}
     cfg = TrainConfig(**{**stored, "out": str(run)})
@@ -285,8 +289,6 @@ class _CtrlC:
 
 def _clear_outputs(out: Path) -> None:
     """Remove an earlier run's files from ``out`` (an ``--overwrite`` of its folder)."""
-    from planners.training.checkpoint import FOLDER
-
     for name in OUTPUTS:
         (out / name).unlink(missing_ok=True)
     for monitor in (out / "monitor").glob("*.monitor.csv"):
@@ -359,10 +361,10 @@ def train(cfg: TrainConfig, progress: bool = True, resume: bool = False) -> Trai
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm.auto import tqdm
 
-    from planners.training.checkpoint import FOLDER, MODEL, load_checkpoint, save_checkpoint
     from planners.training.progress import (
         Evaluation,
         TqdmCallback,
+        evaluation_label,
         evaluation_line,
         plot_learning_curve,
     )
@@ -393,11 +395,12 @@ def train(cfg: TrainConfig, progress: bool = True, resume: bool = False) -> Trai
         return {"timesteps": steps, "wall_time_s": wall, "steps_per_s": steps / wall}
 
     def write_record(status: str, checkpoint: Path | None) -> None:
-        (out / RECORD).write_text(json.dumps(
+        text = json.dumps(
             {"status": status, **timing(), "target_timesteps": cfg.total_timesteps,
              "evaluations": len(evaluation.evaluations_timesteps),
              "checkpoint": None if checkpoint is None else str(checkpoint.relative_to(out)),
-             "segments": segments, "config": asdict(cfg)}, indent=2, default=str))
+             "segments": segments, "config": asdict(cfg)}, indent=2, default=str)
+        replace_atomically(out / RECORD, lambda path: path.write_text(text))
 
     def checkpoint(status: str) -> Path:
         path = save_checkpoint(model, out, env_config, _record(cfg, **timing()), normalization)
@@ -416,7 +419,7 @@ def train(cfg: TrainConfig, progress: bool = True, resume: bool = False) -> Trai
 
         def _on_step(self) -> bool:
             if progress:
-                tqdm.write(evaluation_line(self.parent, cfg), file=sys.stderr)
+                tqdm.write(evaluation_line(self.parent, label), file=sys.stderr)
             checkpoint("running")
             return True
 
@@ -426,8 +429,9 @@ def train(cfg: TrainConfig, progress: bool = True, resume: bool = False) -> Trai
         def _on_step(self) -> bool:
             return not ctrl_c.requested
 
-    evaluation = Evaluation(eval_env, cfg, start, on_new_best=SaveBest(),
-                            after=AfterEvaluation())
+    label = evaluation_label(cfg.eval_scenarios, cfg.eval_v_ref)
+    evaluation = Evaluation(eval_env, out, cfg.n_envs, eval_interval(cfg), start,
+                            on_new_best=SaveBest(), after=AfterEvaluation())
     bar = TqdmCallback(final_step(cfg, start), start, disable=not progress)
     with _CtrlC() as ctrl_c:
         write_record("running", None if start == 0 else out / FOLDER / MODEL)
