@@ -108,8 +108,8 @@ def given_options(argv: Sequence[str] | None) -> set[str]:
 
 
 def resumed_run(p: argparse.ArgumentParser, args: argparse.Namespace,
-                given: set[str]) -> TrainConfig:
-    """The config of ``--resume``'s run; exits 2 on an option that contradicts it."""
+                given: set[str]) -> tuple[TrainConfig, int]:
+    """``--resume``'s run: its config and its checkpoint's step (exit 2 on a contradiction)."""
     refused = sorted(given & set(NOT_WITH_RESUME))
     if refused:
         p.error(f"--resume continues the run in its own folder: "
@@ -132,7 +132,7 @@ def resumed_run(p: argparse.ArgumentParser, args: argparse.Namespace,
     if cfg.total_timesteps <= done:
         p.error(f"--resume: {args.resume} is at step {done} of its {cfg.total_timesteps}; "
                 f"pass --timesteps above {done} to train on")
-    return cfg
+    return cfg, done
 
 
 def _field_value(value):
@@ -144,8 +144,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = build_parser()
     args = p.parse_args(argv)
     command = "ga-drive-train " + shlex.join(sys.argv[1:] if argv is None else list(argv))
+    start = 0
     if args.resume is not None:
-        runs = [resumed_run(p, args, given_options(argv))]
+        cfg, start = resumed_run(p, args, given_options(argv))
+        runs = [cfg]
     else:
         try:
             cfg = TrainConfig(**{field: _field_value(getattr(args, dest))
@@ -168,22 +170,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     if missing:
         p.exit(2, f"{missing}\n")
     try:
-        return run(args, options, runs)
+        return run(args, options, runs, start)
     except KeyboardInterrupt:  # outside the runs (Ray start-up, the summary)
         print("interrupted", file=sys.stderr)
         return 130
 
 
-def run(args: argparse.Namespace, options: RunOptions, runs: Sequence[TrainConfig]) -> int:
-    """Train the runs, print each one's result, the failures and the seeds' summary."""
+def run(args: argparse.Namespace, options: RunOptions, runs: Sequence[TrainConfig],
+        start: int = 0) -> int:
+    """Train the runs (from ``start``), print each one's result, failures, seeds' summary."""
     from planners.training.runs import seed_summary, train_runs
 
     for line in torch_build_report():
         print(line, file=sys.stderr)
     resume = args.resume is not None
-    start = resume_config(Path(args.resume))[1] if resume else 0
-    print(("resuming at step " + str(start) + ": " if resume else "")
-          + evaluation_schedule(runs[0], start), file=sys.stderr)
+    print((f"resuming at step {start}: " if resume else "") + evaluation_schedule(runs[0], start),
+          file=sys.stderr)
     workers = options.sweep_workers(len(runs))
     if options.backend == "pool":
         used = worker_count(workers, len(runs))

@@ -250,7 +250,11 @@ def resume_config(run: Path) -> tuple[TrainConfig, int]:
     """
     record = read_record(run)
     stored = {k: tuple(v) if isinstance(v, list) else v for k, v in record["config"].items()}
-    cfg = TrainConfig(**{**stored, "out": str(run)})
+    try:
+        cfg = TrainConfig(**{**stored, "out": str(run)})
+    except (TypeError, ValueError) as err:  # a field this version does not know, or checks
+        raise ValueError(f"{Path(run) / RECORD}: its config is not a valid TrainConfig "
+                         f"({err})") from None
     if cfg.algorithm != "ppo":
         raise ValueError(f"{run}: --resume continues PPO runs only (a {cfg.algorithm} run's "
                          "replay buffer is not in its checkpoint)")

@@ -172,6 +172,11 @@ def test_resume_names_what_is_missing(tmp_path, capsys):
     with pytest.raises(SystemExit):
         train_cli.main(["--resume", str(tmp_path)])
     assert "--resume continues PPO runs only" in capsys.readouterr().err
+    (tmp_path / "training.json").write_text(json.dumps({**record, "config": {"n_envs": 0}}))
+    with pytest.raises(SystemExit):
+        train_cli.main(["--resume", str(tmp_path)])
+    assert "its config is not a valid TrainConfig (TrainConfig.n_envs must be" in \
+        capsys.readouterr().err
     (tmp_path / "training.json").write_text(json.dumps({**record, "config": {}}))
     with pytest.raises(SystemExit):
         train_cli.main(["--resume", str(tmp_path)])
