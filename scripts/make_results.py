@@ -5,15 +5,16 @@
     python -m scripts.make_results --rebuild    # the documents again, from docs/results/
     python -m scripts.make_results --add --policy nmpc --scenario lap parked traffic
 
-Runs every scenario of ``ga_drive_env.SCENARIO_NAMES`` (the paper's experiments and ours,
-at the speeds and frictions of their data) for ga-mpc, mppi and pure-pursuit, and for the
-shipped PPO policy when the rl extra is installed; hand-written discussion comes from docs/discussion.md, the highway-env
-section from docs/highway/results.md. ``--rebuild`` runs nothing: it writes results.md and
-the README block again from the last run's metrics.json and run.json (after editing the
-discussion), with that run's command and machine. ``--add`` runs only the given policies
-(on ``--scenario`` and ``--v-ref``, default all at the paper's speeds), puts their rows in
-place of the same episodes' rows of the last run (or after them) and writes the documents,
-which then name both commands: for a policy too slow to run on everything (``nmpc``).
+Runs every scenario of ``ga_drive_env.SCENARIO_NAMES`` (the paper's experiments and ours, at
+the speeds and frictions of their data) for ga-mpc, mppi and pure-pursuit, and for the
+shipped PPO policy when the rl extra is installed; hand-written discussion comes from
+docs/discussion.md, the highway-env section from docs/highway/results.md. ``--rebuild`` runs
+nothing: it writes results.md and the README block again from the last run's metrics.json
+and run.json (after editing the discussion), with that run's command and machine. ``--add``
+runs only the given policies (on ``--scenario`` and ``--v-ref``, default all at the paper's
+speeds), puts their rows in place of the same episodes' rows of the last run (or after them)
+and writes the documents, which then name both commands: for a policy too slow to run on
+everything (``nmpc``).
 
 Options are checked before the first episode (exit 2). A run stopped by Ctrl-C (exit 130)
 or with failed episodes (listed by configuration, exit 1) writes no documents.
