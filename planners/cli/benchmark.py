@@ -18,7 +18,6 @@ replays the 10 generations of one of its own plans through the evaluation alone.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import multiprocessing
@@ -38,6 +37,7 @@ import ga_drive_env
 from ga_drive_env.kernels.obstacles import NO
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, NU, NX
 from ga_drive_env.tracks.track import Track
+from planners.cli.parser import CommandParser
 from planners.context import PolicyContext
 from planners.evaluation.episode import run_episode
 from planners.ga_mpc import GaMpcPolicy
@@ -376,8 +376,7 @@ def bench_realtime(policy: str = "ga-mpc") -> list[dict]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; prints a table and writes JSON with ``--json``."""
-    p = argparse.ArgumentParser(prog="ga-drive-benchmark", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = CommandParser(prog="ga-drive-benchmark", description=__doc__)
     p.add_argument("what", choices=["env", "vec", "planner", "realtime"])
     p.add_argument("--steps", type=int, default=20_000, help="UrbanLap steps to time")
     p.add_argument("--highway-steps", type=int, default=300, help="racetrack-v0 steps to time")

@@ -25,6 +25,7 @@ from pathlib import Path
 from ga_drive_env.friction import parse_patches
 from ga_drive_env.highway.bridge import ELLIPSE_FITS, MAPPINGS, BridgeConfig
 from ga_drive_env.scenarios import SCENARIO_NAMES
+from planners.cli.parser import CommandParser
 from planners.errors import ConfigError
 from planners.evaluation.episode import EvalConfig
 from planners.evaluation.highway import HighwayEvalConfig, highway_env_id
@@ -54,8 +55,7 @@ FLAGS = {
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line."""
-    p = argparse.ArgumentParser(prog="ga-drive-evaluate", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = CommandParser(prog="ga-drive-evaluate", description=__doc__)
     p.add_argument("--env", default=URBAN,
                    help="urban (GaDrive/UrbanLap-v0, default) or highway:<highway-env id>, "
                         "e.g. highway:racetrack-v0 (its road as our Track, its traffic)")

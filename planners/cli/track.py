@@ -24,6 +24,7 @@ from ga_drive_env.tracks.figure import save_fit_figure
 from ga_drive_env.tracks.formats import read_centreline
 from ga_drive_env.tracks.quality import QualityGate
 from ga_drive_env.tracks.track import Track
+from planners.cli.parser import CommandParser
 
 
 def _smoothing(text: str) -> float | None:
@@ -37,7 +38,7 @@ def _smoothing(text: str) -> float | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Fit the file, print its figures, write the figure (and the knots); 2 on a bad track."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = CommandParser(prog="ga-drive-track", description=__doc__)
     parser.add_argument("file", type=Path, help="centreline file (.csv or .gpx)")
     parser.add_argument("--ds", type=float, default=4.0, help="knot spacing [m]")
     parser.add_argument("--smoothing", type=_smoothing, default=None,
@@ -69,7 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             track = Track.from_file(args.file, ds=args.ds, smoothing=args.smoothing, gate=gate,
                                     **kw)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return 2
     radius, s_radius = track.smallest_radius()
     print(f"{track.name}: lap {track.length:.2f} m, {track.n_knots} knots")

@@ -41,6 +41,38 @@ def rows(path: Path) -> list[dict]:
 # --- options checked before the first episode -------------------------------------------------
 
 
+def installed_commands() -> list:
+    """(name, main) of every console script of pyproject.toml."""
+    import tomllib
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    commands = []
+    for name, target in sorted(scripts.items()):
+        module, _, function = target.partition(":")
+        main = getattr(importlib.import_module(module), function)
+        marks = ([pytest.mark.xfail(strict=True, reason="train.py's parser is not the shared "
+                                    "CommandParser yet")] if name == "ga-drive-train" else [])
+        commands.append(pytest.param(name, main, id=name, marks=marks))
+    return commands
+
+
+@pytest.mark.parametrize("name, main", installed_commands())
+def test_a_usage_error_of_every_command_is_one_line_not_the_usage(name, main, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--no-such-option"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{name}: error: ") and err.endswith("(run with --help for usage)\n")
+    assert len(err.splitlines()) == 1 and "usage:" not in err
+
+
+def test_a_bad_value_names_its_option_first(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--seeds", "x"])
+    assert capsys.readouterr().err == ("ga-drive-evaluate: error: --seeds: invalid int value: "
+                                       "'x' (run with --help for usage)\n")
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--mu", "0"], "--mu: EnvConfig.mu must be"),
     (["--mu", "0.7", "2.5"], "--mu: EnvConfig.mu must be"),
