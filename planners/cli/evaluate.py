@@ -47,7 +47,7 @@ FLAGS = {
     "policies": "--policy", "scenarios": "--scenario", "v_refs": "--v-ref", "mus": "--mu",
     "seeds": "--seeds", "track": "--track", "time_limit": "--time-limit",
     "friction_patches": "--mu-profile", "workers": "--workers", "bridge": "--env",
-    "out": "--out", "run_name": "--run-name", "backend": "--backend",
+    "out": "--out", "run_name": "--run-name", "overwrite": "--overwrite", "backend": "--backend",
     "ray_address": "--ray-address", "threads": "--threads",
 }
 """The option of each field of EvalConfig, HighwayEvalConfig and RunOptions."""
@@ -98,10 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "real time holds on a busy machine; more only help on idle cores)")
     p.add_argument("--out", type=Path, default=Path("results"), help="parent output folder")
     p.add_argument("--run-name",
-                   help="folder under --out, a plain name (default: scenario_policy_seed_time); "
-                        "an existing folder is never overwritten: a suffix -2, -3, ... is added")
+                   help="folder under --out: letters, digits, '-', '_', '.' (default: "
+                        "scenarios_policies_seeds_time, other characters made '-'); an "
+                        "existing folder is never overwritten: a suffix -2, -3, ... is added")
     p.add_argument("--overwrite", action="store_true",
-                   help="write into an existing --run-name folder instead of a new one")
+                   help="write into the existing --run-name folder (needs --run-name)")
     p.add_argument("--video", action="store_true", help="also write a GIF of the first episode")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -20,6 +20,7 @@ import contextlib
 import dataclasses
 import json
 import os
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -49,6 +50,11 @@ from planners.extras import missing_extra
 
 Log = Callable[[str], None]
 """Where status lines go (the command: stderr)."""
+PORTABLE_NAME = re.compile(r"[A-Za-z0-9._-]+")
+"""A run folder's name: letters, digits, ``-``, ``_`` and ``.`` only, so that it means the same
+on every file system and needs no quoting in any shell."""
+MAX_NAME = 200
+"""Longest run folder name (file systems take 255 bytes; the ``-N`` suffix needs a few)."""
 
 
 @dataclass(frozen=True)
@@ -58,10 +64,11 @@ class RunOptions:
     out: Path = Path("results")
     """Parent folder of the run folder."""
     run_name: str | None = None
-    """The run folder under ``out``, a plain name; None: scenarios_policies_seeds_time. A
-    folder that exists gets a suffix -2, -3, ... unless ``overwrite``."""
+    """The run folder under ``out``, a :data:`PORTABLE_NAME` of at most :data:`MAX_NAME`
+    characters; None: scenarios_policies_seeds_time (:func:`run_name`). A folder that exists
+    gets a suffix -2, -3, ... unless ``overwrite``."""
     overwrite: bool = False
-    """Write into an existing ``run_name`` folder instead of a new one."""
+    """Write into an existing ``run_name`` folder instead of a new one (needs ``run_name``)."""
     workers: int | None = None
     """Pool: processes (None: 1; capped at min(episodes, cores)); Ray: tasks at once (None:
     the cores of a local Ray, no limit on a cluster)."""
@@ -83,10 +90,15 @@ class RunOptions:
         owner = "RunOptions"
         if self.run_name is not None:
             name = self.run_name
-            separators = [c for c in ("/", os.sep, os.altsep, "\0") if c and c in name]
-            if not name.strip() or name in (".", "..") or separators:
-                raise ConfigError(owner, "run_name", f"must be a plain folder name (no path "
-                                  f"separators, not '.' or '..'), got {name!r}")
+            if (not PORTABLE_NAME.fullmatch(name) or name in (".", "..")
+                    or len(name) > MAX_NAME):
+                raise ConfigError(owner, "run_name", f"must be a portable folder name: "
+                                  f"letters, digits, '-', '_' and '.' only, not '.' or '..', "
+                                  f"at most {MAX_NAME} characters, got {name!r}")
+        elif self.overwrite:
+            raise ConfigError(owner, "overwrite", "needs a run_name, the folder to write into "
+                              "again (without one every run gets a new folder), got "
+                              "run_name=None")
         if self.backend not in BACKENDS:
             raise ConfigError(owner, "backend", f"must be one of {BACKENDS}, got "
                                                 f"{self.backend!r}")
@@ -174,12 +186,22 @@ def create_run_dir(out: Path, name: str, overwrite: bool = False) -> Path:
     return run_dir
 
 
+def portable(text: str) -> str:
+    """``text`` as a :data:`PORTABLE_NAME`: each run of other characters becomes one ``-``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", text)
+
+
 def run_name(places: Sequence[str], policies: Sequence[str], seeds: Sequence[int]) -> str:
-    """places_policies_seeds_timestamp, made safe as a folder name."""
+    """``places_policies_seed<seeds>_<YYYYmmdd-HHMMSS>``, a :data:`PORTABLE_NAME`.
+
+    The items of each list are joined by ``.``, other characters than the portable ones
+    become ``-`` (``ga-mpc:n_pop=100`` is ``ga-mpc-n_pop-100``), and the part before the time
+    is cut to keep the name within :data:`MAX_NAME` characters.
+    """
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    name = (f"{'+'.join(places)}_{'+'.join(policies)}"
-            f"_seed{'+'.join(map(str, seeds))}_{stamp}")
-    return name.replace(":", "-").replace("/", "-").replace(os.sep, "-")
+    described = portable(f"{'.'.join(places)}_{'.'.join(policies)}"
+                         f"_seed{'.'.join(map(str, seeds))}")
+    return f"{described[:MAX_NAME - len(stamp) - 1]}_{stamp}"
 
 
 def execution_line(options: RunOptions, n_jobs: int, workers: int, ray_info=None) -> str:

@@ -25,7 +25,7 @@ from planners.evaluation import episode
 from planners.evaluation.episode import EpisodeSpec, run_spec
 from planners.evaluation.jobs import JobResults
 from planners.evaluation.pool import numba_cache_is_cold, run_jobs
-from planners.evaluation.sweep import create_run_dir
+from planners.evaluation.sweep import MAX_NAME, PORTABLE_NAME, RunOptions, create_run_dir, run_name
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--policy", "pure-pursuit", "--scenario", "lap", "--v-ref", "8", "--time-limit", "1",
@@ -81,8 +81,11 @@ def test_a_bad_value_names_its_option_first(capsys):
     (["--env", "highway:racetrack-v0", "--seeds", "-1"], "--seeds must be integers in [0, "),
     (["--mu-profile", "900-950=0.3"], "--mu-profile: FrictionProfile: patch "),
     (["--policy", "ppo:/missing.zip"], "--policy: policy 'ppo:/missing.zip': policy model file"),
-    (["--run-name", ".."], "--run-name must be a plain folder name"),
-    (["--run-name", "a/b"], "--run-name must be a plain folder name"),
+    (["--run-name", ".."], "--run-name must be a portable folder name: letters, digits, "),
+    (["--run-name", "a/b"], "--run-name must be a portable folder name: letters, digits, "),
+    (["--run-name", "mu=0.3,v=8"], "--run-name must be a portable folder name: letters, "),
+    (["--run-name", "x" * 201], "--run-name must be a portable folder name: letters, "),
+    (["--overwrite"], "--overwrite needs a run_name, the folder to write into again"),
     (["--workers", "0"], "--workers must be >= 1"),
     (["--threads", "0"], "--threads must be in [1, "),
     (["--ray-address", "127.0.0.1:6379"], "--ray-address only applies to backend 'ray'"),
@@ -106,7 +109,7 @@ def test_every_field_a_config_checks_has_its_option():
     from planners.evaluation.highway import HighwayEvalConfig
     from planners.evaluation.sweep import RunOptions
 
-    unchecked = {"record_plans", "extra", "overwrite", "figures", "video", "progress"}
+    unchecked = {"record_plans", "extra", "figures", "video", "progress"}
     for cls in (EvalConfig, HighwayEvalConfig, RunOptions):
         assert {f.name for f in fields(cls)} - unchecked <= set(cli.FLAGS), cls.__name__
     options = {s for action in cli.build_parser()._actions for s in action.option_strings}
@@ -158,6 +161,28 @@ def test_the_same_run_name_twice_keeps_both_results(tmp_path, capsys):
     assert cli.main([*argv, "--seeds", "4", "--overwrite"]) == 0
     assert [r["seed"] for r in rows(tmp_path / "same" / "metrics.csv")] == ["4"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["same", "same-2"]
+
+
+def test_a_default_run_folder_name_is_portable(tmp_path):
+    policy = "pure-pursuit:lookahead_time=1.6,lateral_accel_max=3"
+    argv = [*TINY, "--policy", "pure-pursuit", policy, "--seeds", "0", "1"]
+    assert cli.main([*argv, "--out", str(tmp_path)]) == 0
+    (run,) = tmp_path.iterdir()
+    assert PORTABLE_NAME.fullmatch(run.name), run.name
+    assert run.name.startswith("lap_pure-pursuit.pure-pursuit-lookahead_time-1.6-lateral_accel"
+                               "_max-3_seed0.1_")
+
+
+@pytest.mark.parametrize("policies", [
+    ["ppo:/home/me/my models/best (1).zip", "mypkg.mod:make"],
+    [f"ga-mpc:n_pop={n}" for n in range(100, 160)],  # cut to MAX_NAME
+])
+def test_a_run_name_is_made_of_portable_characters_only(policies, tmp_path):
+    name = run_name(("lap", "traffic"), policies, (0, 1))
+    assert PORTABLE_NAME.fullmatch(name) and len(name) <= MAX_NAME
+    assert name.startswith("lap.traffic_") and name[-16:-7].startswith("_")  # ..._YYYYmmdd-
+    assert create_run_dir(tmp_path, name).name == name
+    RunOptions(run_name=name)  # one the options accept
 
 
 def test_two_runs_in_the_same_second_get_two_folders(tmp_path):
