@@ -155,7 +155,7 @@ class SweepOutcome:
     run_dir: Path
     """The run folder."""
     files: list[Path]
-    """Every file written into it."""
+    """Every file this run wrote into it, once each (a reused folder may hold others)."""
     table: str | None
     """The summary table to print (None when interrupted or nothing finished)."""
 
@@ -252,19 +252,22 @@ def _places(config: Sweep) -> tuple[str, ...]:
     return config.scenarios
 
 
-def _report_failures(results: JobResults, n_jobs: int, run_dir: Path, log: Log) -> None:
-    """failures.json and a line per failed episode; the interruption's line."""
+def _report_failures(results: JobResults, n_jobs: int, run_dir: Path, log: Log) -> list[Path]:
+    """failures.json and a line per failed episode; the interruption's line; the files."""
+    written = []
     if results.failures:
         path = run_dir / "failures.json"
         path.write_text(json.dumps([{"episode": f.label, "error": f.error,
                                      "traceback": f.traceback} for f in results.failures],
                                    indent=2))
+        written.append(path)
         log(f"{len(results.failures)} of {n_jobs} episodes failed (tracebacks in {path}):")
         for failure in results.failures:
             log(f"  {failure}")
     if results.interrupted:
         log(f"interrupted: {len(results)} of {n_jobs} episodes finished; their rows are in "
             f"{run_dir / 'metrics.csv'}")
+    return written
 
 
 def _write_summary(config: Sweep, results: JobResults, run_dir: Path, title: str) -> Path:
@@ -321,7 +324,7 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
         log(execution_line(options, n_jobs, workers, ray_info))
         if cold_kernels(config.policies):
             log("compiling kernels (first run only): the first episodes take longer")
-        write_config(config, run_dir)
+        files = [write_config(config, run_dir)]
         start = time.perf_counter()
         results = evaluate(config, progress=options.progress, backend=options.backend,
                            ray_address=options.ray_address, threads=options.threads,
@@ -329,12 +332,12 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
         wall = time.perf_counter() - start
     title = (f"ga-drive on highway-env {config.bridge.env_id}: {name}"
              if isinstance(config, HighwayEvalConfig) else f"ga-drive evaluation {name}")
-    files = write_metrics(results, run_dir)
+    files += write_metrics(results, run_dir)
     files.append(_write_summary(config, results, run_dir, title))
-    _report_failures(results, n_jobs, run_dir, log)
+    files += _report_failures(results, n_jobs, run_dir, log)
     table = None
     if results and not results.interrupted:
         more, table = _write_report(config, results, run_dir, options)
         files += more
     log(f"{len(results)} of {n_jobs} episodes in {wall:.1f} s ({options.backend})")
-    return SweepOutcome(results, run_dir, files, table)
+    return SweepOutcome(results, run_dir, list(dict.fromkeys(files)), table)

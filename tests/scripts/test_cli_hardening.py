@@ -227,6 +227,18 @@ def test_a_failing_episode_is_reported_by_configuration_and_the_others_are_writt
     assert failure["episode"] == label and "failing_on_seed_1" in failure["traceback"]
 
 
+def test_the_files_the_command_counts_are_the_files_in_the_folder(tmp_path, capsys,
+                                                                  monkeypatch):
+    monkeypatch.setattr(episode, "run_spec", failing_on_seed_1)
+    figures = [a for a in TINY if a != "--no-figures"]
+    assert cli.main([*figures, "--seeds", "0", "1", "--out", str(tmp_path), "--run-name",
+                     "n"]) == 1
+    listed = sorted(p.name for p in (tmp_path / "n").rglob("*") if p.is_file())
+    assert {"config.json", "failures.json", "metrics.csv", "metrics.json", "summary.md",
+            "compute_time.png"} <= set(listed)
+    assert f"wrote {len(listed)} files to {tmp_path / 'n'}\n" in capsys.readouterr().out
+
+
 def raise_on_odd(x: int) -> int:
     if x % 2:
         raise ValueError(f"odd {x}")
