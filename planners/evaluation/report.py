@@ -29,6 +29,16 @@ def _json_value(value):
     return value
 
 
+def csv_row(row: dict) -> dict:
+    """``row`` as metrics.csv writes it: a missing value is an empty cell, inf stays ``inf``.
+
+    Missing is NaN in an episode's metrics and None in metrics.json; CSV readers (pandas,
+    spreadsheets) read an empty cell as missing.
+    """
+    return {k: "" if v is None or (isinstance(v, float) and math.isnan(v)) else v
+            for k, v in row.items()}
+
+
 def format_cell(value, fmt: str) -> str:
     """A table cell: formatted number, 'yes'/'no' for flags, '-' for NaN, 'inf' for inf."""
     if isinstance(value, bool):
@@ -77,7 +87,7 @@ def write_metric_rows(rows: Sequence[dict], out_dir: Path,
         writer = csv.DictWriter(fh, fieldnames=[m.name for m in table], extrasaction="ignore")
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: "nan" if v is None else v for k, v in row.items()})
+            writer.writerow(csv_row(row))
     return [json_path, csv_path]
 
 
@@ -119,7 +129,7 @@ class MetricsAppender:
         """Append the row of ``result`` (``index``: its place in the sweep, unused)."""
         with self.path.open("a", newline="") as fh:
             csv.DictWriter(fh, fieldnames=self.fields, extrasaction="ignore").writerow(
-                result.metrics)
+                csv_row(result.metrics))
 
 
 def read_metrics(path: Path) -> list[dict]:

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -9,10 +10,12 @@ import numpy as np
 from planners.evaluation.metrics import METRIC_COLUMNS, METRICS, Metric
 from planners.evaluation.report import (
     SUMMARY_COLUMNS,
+    MetricsAppender,
     markdown_table,
     md_row,
     merge_rows,
     paper_outcome,
+    read_metrics,
     summary_columns,
     write_metrics,
 )
@@ -62,6 +65,25 @@ def test_csv_header_is_the_metric_table(tmp_path):
     assert row == ["1"] * len(METRICS)
     (saved,) = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["min_clearance_per_obstacle_m"] == {"car": 0.5}
+
+
+def test_a_missing_value_is_an_empty_cell_in_both_csv_writers_and_nan_read_back(tmp_path):
+    import pandas as pd
+
+    metrics = ({k: 1.0 for k in METRIC_COLUMNS}
+               | {"policy": "ga-mpc", "lap_time_s": math.nan, "min_clearance_m": math.inf})
+    appended = tmp_path / "appended.csv"
+    MetricsAppender(appended)(0, result(metrics))  # the rows of a running sweep
+    write_metrics([result(metrics)], tmp_path)  # the final files
+    assert appended.read_text() == (tmp_path / "metrics.csv").read_text()
+    header, row = csv_rows(tmp_path / "metrics.csv")
+    cell = dict(zip(header, row, strict=True))
+    assert (cell["lap_time_s"], cell["min_clearance_m"]) == ("", "inf")
+    (frame,) = pd.read_csv(tmp_path / "metrics.csv").to_dict("records")
+    assert math.isnan(frame["lap_time_s"]) and frame["min_clearance_m"] == math.inf
+    assert json.loads((tmp_path / "metrics.json").read_text())[0]["lap_time_s"] is None
+    (back,) = read_metrics(tmp_path / "metrics.json")
+    assert math.isnan(back["lap_time_s"]) and back["min_clearance_m"] == math.inf
 
 
 def test_a_metric_added_to_the_table_appears_in_csv_and_summary(tmp_path):
