@@ -68,21 +68,32 @@ def time_beyond(y: np.ndarray, low: float, high: float, dt: float) -> float:
     return float(np.count_nonzero((y < low) | (y > high)) * dt)
 
 
-def plan_time_stats(plan_times: np.ndarray, period: float) -> dict[str, float]:
-    """Mean, 95th percentile and max of the per-step compute time [ms], and the real-time factor.
+WARM_UP_PLANS = 1
+"""Plans at the start of an episode left out of the plan-time statistics: the first one
+includes what is done once (numba compilation or loading its cache in a fresh process, the
+first plan without a warm start), which would set the max and lift the mean of a steady
+policy; it is reported apart as ``first_plan_ms``."""
 
-    The real-time factor is the mean compute time over the control period: below 1 the policy
-    keeps up with 20 Hz on this machine.
+
+def plan_time_stats(plan_times: np.ndarray, period: float) -> dict[str, float]:
+    """The first plan's compute time [ms], and the statistics of the steady plans after it.
+
+    Mean, 95th percentile and max [ms] of the compute time per step after the first
+    :data:`WARM_UP_PLANS`, and the real-time factor, their mean over the control period
+    ``period`` [s]: below 1 the policy keeps up with 20 Hz on this machine. NaN where there
+    is no such plan.
     """
     t = np.asarray(plan_times, dtype=np.float64)
-    if not t.size:
-        return {"plan_time_mean_ms": math.nan, "plan_time_p95_ms": math.nan,
-                "plan_time_max_ms": math.nan, "real_time_factor": math.nan}
-    return {
-        "plan_time_mean_ms": float(t.mean() * 1e3),
-        "plan_time_p95_ms": float(np.percentile(t, 95) * 1e3),
-        "plan_time_max_ms": float(t.max() * 1e3),
-        "real_time_factor": float(t.mean() / period),
+    steady = t[WARM_UP_PLANS:]
+    stats = {"first_plan_ms": float(t[0] * 1e3) if t.size else math.nan}
+    if not steady.size:
+        return stats | {"plan_time_mean_ms": math.nan, "plan_time_p95_ms": math.nan,
+                        "plan_time_max_ms": math.nan, "real_time_factor": math.nan}
+    return stats | {
+        "plan_time_mean_ms": float(steady.mean() * 1e3),
+        "plan_time_p95_ms": float(np.percentile(steady, 95) * 1e3),
+        "plan_time_max_ms": float(steady.max() * 1e3),
+        "real_time_factor": float(steady.mean() / period),
     }
 
 
@@ -203,21 +214,28 @@ METRICS: tuple[Metric, ...] = (
            compute=lambda e: float(np.abs(e.inputs[:, 0]).max()) if e.steps else math.nan),
     Metric("closed_loop_cost", "-", "sum of the paper's stage cost times dt, GA-MPC's weights",
            "{:.1f}", "cost", lambda e: float(np.sum(e.stage_costs))),
-    Metric("plan_time_mean_ms", "ms", "mean policy compute time per step", "{:.2f}",
-           "plan [ms]", _plan_time("plan_time_mean_ms")),
-    Metric("plan_time_p95_ms", "ms", "95th percentile of the compute time per step", "{:.2f}",
-           compute=_plan_time("plan_time_p95_ms")),
-    Metric("plan_time_max_ms", "ms", "largest compute time per step", "{:.2f}",
+    Metric("plan_time_mean_ms", "ms", "mean policy compute time per step after the first",
+           "{:.2f}", "plan [ms]", _plan_time("plan_time_mean_ms")),
+    Metric("plan_time_p95_ms", "ms", "95th percentile of the compute time per step after the "
+           "first", "{:.2f}", compute=_plan_time("plan_time_p95_ms")),
+    Metric("plan_time_max_ms", "ms", "largest compute time per step after the first", "{:.2f}",
            compute=_plan_time("plan_time_max_ms")),
-    Metric("real_time_factor", "-", "mean compute time / control period (below 1: real time)",
-           "{:.3f}", compute=_plan_time("real_time_factor")),
+    Metric("real_time_factor", "-", "mean compute time after the first step / control period "
+           "(below 1: real time)", "{:.3f}", compute=_plan_time("real_time_factor")),
     Metric("progress_m", "m", "distance along the road", "{:.1f}",
            compute=lambda e: float(e.states[-1, IX_S] - e.states[0, IX_S])),
     Metric("duration_s", "s", "episode time", "{:.2f}", compute=lambda e: e.duration),
     Metric("steps", "-", "control steps", compute=lambda e: e.steps),
+    Metric("first_plan_ms", "ms", "compute time of the first step (compilation, warm-up), "
+           "left out of the plan_time columns", "{:.2f}", compute=_plan_time("first_plan_ms")),
 )
 """Every metric column, in CSV order; the first 23 are the documented contract, more may
 follow (append new ones)."""
+
+TIMING_COLUMNS = ("plan_time_mean_ms", "plan_time_p95_ms", "plan_time_max_ms", "real_time_factor",
+                  "first_plan_ms")
+"""The columns of wall-clock compute time: they depend on the machine and its load, so two
+runs of the same episode agree on every column but these."""
 
 METRIC_COLUMNS = tuple(m.name for m in METRICS)
 """Stable CSV column order (the names of :data:`METRICS`)."""

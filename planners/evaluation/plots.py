@@ -17,6 +17,7 @@ from ga_drive_env.scenarios import SCENARIO_NAMES, get_scenario
 from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from ga_drive_env.tracks.track import Track
 from planners.evaluation.episode import EpisodeResult
+from planners.evaluation.metrics import WARM_UP_PLANS
 
 TURN_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#ff7f0e")
 """Turn 1..4 colours, as the paper shades its turns."""
@@ -450,17 +451,20 @@ def compute_time(results: Sequence[EpisodeResult], period: float = 0.05):
     """Compute time of every ``act`` call against the control period (fig:res_14).
 
     The paper plots the maximum planning frequency 1 / compute time; the right axis gives it.
+    The first :data:`~planners.evaluation.metrics.WARM_UP_PLANS` calls of each episode are
+    drawn apart and left out of the statistics, as in metrics.csv.
     """
     fig = _figure(figsize=(9, 5), dpi=110, layout="constrained")
     ax = fig.add_subplot()
     keys = [_label(r) for r in results]
     for r, key, (colour, label) in zip(results, keys, _line_styles(results), strict=True):
         ms = 1e3 * np.maximum(r.plan_times, 1e-9)
-        ax.semilogy(r.t[1:], ms, ".", ms=2, color=colour)
+        ax.semilogy(r.t[1:][WARM_UP_PLANS:], ms[WARM_UP_PLANS:], ".", ms=2, color=colour)
+        ax.semilogy(r.t[1:][:WARM_UP_PLANS], ms[:WARM_UP_PLANS], "x", ms=5, color=colour)
         if label is None:
             continue
-        steps = 1e3 * np.concatenate([q.plan_times for q, k in zip(results, keys, strict=True)
-                                      if k == key])
+        steps = 1e3 * np.concatenate([q.plan_times[WARM_UP_PLANS:]
+                                      for q, k in zip(results, keys, strict=True) if k == key])
         n_episodes = sum(k == key for k in keys)
         if steps.size:
             p50, p95 = np.percentile(steps, [50, 95])
@@ -479,11 +483,12 @@ def compute_time(results: Sequence[EpisodeResult], period: float = 0.05):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, markerscale=4, loc="upper left", bbox_to_anchor=(0.0, -0.14))
     ax.set_title("compute time of each control step (wall clock, this machine)")
-    fig.text(0.01, 0.0, "Dots: one act() call each. Dashed: the 95th percentile (p95) of a "
-                        "configuration's calls, all its episodes together: 95 % of its "
-                        "steps were computed faster.\nAbove the black line a step took "
-                        "longer than the control period, so the policy would not keep up "
-                        "in real time.", fontsize=8, va="top")
+    fig.text(0.01, 0.0, "Dots: one act() call each; crosses: each episode's first call "
+                        "(compilation, warm-up), left out of the statistics. Dashed: the 95th "
+                        "percentile (p95) of a configuration's calls, all its episodes "
+                        "together: 95 % of its steps were computed faster.\nAbove the black "
+                        "line a step took longer than the control period, so the policy would "
+                        "not keep up in real time.", fontsize=8, va="top")
     return fig
 
 

@@ -23,12 +23,13 @@ ray = pytest.importorskip("ray")
 
 from planners.cli import evaluate as cli  # noqa: E402
 from planners.evaluation.episode import EpisodeSpec, run_spec  # noqa: E402
+from planners.evaluation.metrics import TIMING_COLUMNS  # noqa: E402
 from planners.evaluation.pool import run_jobs  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 RAY = str(next((p for p in [Path(sys.executable).parent / "ray"] if p.exists()), "ray"))
 """The ``ray`` command of this interpreter's environment."""
-TIMING = {"plan_time_mean_ms", "plan_time_p95_ms", "plan_time_max_ms", "real_time_factor"}
+TIMING = set(TIMING_COLUMNS)
 """Columns that depend on the machine's load, not on the episode."""
 
 

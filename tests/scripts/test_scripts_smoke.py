@@ -3,6 +3,7 @@ import json
 
 import pytest
 
+from planners.evaluation.metrics import TIMING_COLUMNS
 from scripts import evaluate_policy
 
 SHORT = ["--policy", "pure-pursuit", "--scenario", "parked", "--quiet"]
@@ -76,7 +77,7 @@ def test_two_workers_give_the_same_metrics_as_one(tmp_path):
             "--workers", str(workers), "--out", str(tmp_path), "--run-name", name,
             "--no-figures", "--quiet"]) == 0
         runs[workers] = json.loads((tmp_path / name / "metrics.json").read_text())
-    timing = {"plan_time_mean_ms", "plan_time_p95_ms", "plan_time_max_ms", "real_time_factor"}
+    timing = set(TIMING_COLUMNS)
     for a, b in zip(runs[1], runs[2], strict=True):
         assert {k: v for k, v in a.items() if k not in timing} == \
             {k: v for k, v in b.items() if k not in timing}

@@ -38,12 +38,20 @@ def test_jerk_of_a_linear_acceleration_ramp():
     assert rms_jerk(acc, 0.05) == pytest.approx(2.5)
 
 
-def test_plan_time_stats():
-    stats = plan_time_stats(np.array([0.01, 0.02, 0.03]), 0.05)
+def test_plan_time_stats_leave_the_first_plan_apart():
+    stats = plan_time_stats(np.array([2.5, 0.01, 0.02, 0.03]), 0.05)  # a 2.5 s compile first
+    assert stats["first_plan_ms"] == pytest.approx(2500.0)
     assert stats["plan_time_mean_ms"] == pytest.approx(20.0)
     assert stats["plan_time_max_ms"] == pytest.approx(30.0)
     assert stats["real_time_factor"] == pytest.approx(0.4)
     assert 28.0 < stats["plan_time_p95_ms"] <= 30.0
+
+
+@pytest.mark.parametrize("plan_times, first", [([], math.nan), ([0.004], 4.0)])
+def test_plan_time_stats_without_steady_plans_are_nan(plan_times, first):
+    stats = plan_time_stats(np.array(plan_times), 0.05)
+    assert stats.pop("first_plan_ms") == pytest.approx(first, nan_ok=True)
+    assert all(math.isnan(v) for v in stats.values()) and len(stats) == 4
 
 
 def test_body_accelerations_of_a_steady_turn_and_a_straight_drive():

@@ -103,11 +103,13 @@ def test_top_view_legend_names_the_lines_turns_and_obstacles(urban_lap):
 
 
 def test_compute_time_explains_its_limit_and_percentiles():
-    times = np.arange(1.0, 101.0) * 1e-3  # 1, 2, ..., 100 ms
-    fig = compute_time([recorded(plan_times=times), recorded(plan_times=times[::-1], seed=1)])
+    times = np.arange(1.0, 101.0) * 1e-3  # 1, 2, ..., 100 ms after a first call of 5 s
+    fig = compute_time([recorded(n_steps=101, plan_times=np.r_[5.0, times]),
+                        recorded(n_steps=101, plan_times=np.r_[5.0, times[::-1]], seed=1)])
     ax = fig.axes[0]
     texts = legend_texts(ax.get_legend())
-    # both seeds together: 200 calls of 1..100 ms; median 50.5, p95 1 + 0.95 * 99 = 95.05
+    # both seeds together, the first calls left out: 200 calls of 1..100 ms; median 50.5,
+    # p95 1 + 0.95 * 99 = 95.05
     assert texts[0] == ("ga-mpc v=8 mu=0.7: median 50.5 ms, p95 95 ms, max 100 ms "
                         "(200 calls, 2 episodes)")
     assert texts[1] == "real-time limit: control period 50 ms (20 Hz)"
@@ -115,4 +117,6 @@ def test_compute_time_explains_its_limit_and_percentiles():
                     if len(line.get_ydata()) == 2)
     assert levels == [50.0, pytest.approx(95.05)]  # the limit and the p95 line
     note = " ".join(t.get_text() for t in fig.texts)
-    assert "95th percentile" in note and "control period" in note
+    assert "95th percentile" in note and "control period" in note and "first call" in note
+    crosses = [line for line in ax.get_lines() if line.get_marker() == "x"]
+    assert [list(line.get_ydata()) for line in crosses] == [[5000.0], [5000.0]]
