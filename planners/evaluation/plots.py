@@ -18,6 +18,7 @@ from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from ga_drive_env.tracks.track import Track
 from planners.evaluation.episode import EpisodeResult
 from planners.evaluation.metrics import WARM_UP_PLANS
+from planners.evaluation.report import portable
 
 TURN_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#ff7f0e")
 """Turn 1..4 colours, as the paper shades its turns."""
@@ -505,8 +506,8 @@ SCENARIO_FIGURES = {
     "parked_speeds": lambda group, track: [(parked_comparison(group, track),
                                             "parked_speeds.png")],
     "traffic_frames": lambda group, track: [
-        (traffic_frames(r, track), f"traffic_frames_{r.spec.policy}_seed{r.spec.seed}.png"
-         .replace(":", "-").replace("/", "-")) for r in group],
+        (traffic_frames(r, track), portable(f"traffic_frames_{r.spec.policy}_seed{r.spec.seed}"
+                                            ".png")) for r in group],
 }
 """A scenario's own figures, named in its ``figures`` (ga_drive_env/data/scenarios.json):
 name -> (episodes of the scenario, track) -> [(figure, file name)]."""
@@ -515,6 +516,9 @@ name -> (episodes of the scenario, track) -> [(figure, file name)]."""
 def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
                   top_views: bool = True, compute_times: bool = True) -> list[Path]:
     """Save the figures that fit the scenarios present; returns the PNG paths.
+
+    File names are :data:`~planners.evaluation.report.PORTABLE_NAME` s (a policy's options
+    ``ga-mpc:n_pop=100`` are ``ga-mpc-n_pop-100`` in them).
 
     ``top_views=False`` skips the one-per-episode top views (the comparison figures stay);
     ``compute_times=False`` skips the compute-time figure, which spans every episode given
@@ -530,8 +534,8 @@ def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
 
     for r in results if top_views else ():
         s = r.spec
-        save(top_view(r, track), f"top_{s.scenario}_{s.policy}_v{s.v_ref:g}_mu{s.mu:g}"
-                                 f"_seed{s.seed}.png".replace(":", "-").replace("/", "-"))
+        save(top_view(r, track), portable(f"top_{s.scenario}_{s.policy}_v{s.v_ref:g}"
+                                          f"_mu{s.mu:g}_seed{s.seed}.png"))
     by_scenario: dict[str, list[EpisodeResult]] = {}
     for r in results:
         by_scenario.setdefault(r.spec.scenario, []).append(r)

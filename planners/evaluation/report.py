@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -12,6 +13,15 @@ from pathlib import Path
 from ga_drive_env.scenarios import get_scenario
 from planners.evaluation.episode import EpisodeResult, EvalConfig
 from planners.evaluation.metrics import METRICS, Metric
+
+PORTABLE_NAME = re.compile(r"[A-Za-z0-9._-]+")
+"""A run folder's or a written file's name: letters, digits, ``-``, ``_`` and ``.`` only, so
+that it means the same on every file system and needs no quoting in any shell."""
+
+
+def portable(text: str) -> str:
+    """``text`` as a :data:`PORTABLE_NAME`: each run of other characters becomes one ``-``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", text)
 
 
 def summary_columns(table: Sequence[Metric] = METRICS) -> tuple[tuple[str, str, str], ...]:

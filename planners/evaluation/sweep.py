@@ -20,7 +20,6 @@ import contextlib
 import dataclasses
 import json
 import os
-import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -39,8 +38,10 @@ from planners.evaluation.jobs import DEFAULT_THREADS, JobResults
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS, numba_cache_is_cold, worker_count
 from planners.evaluation.report import (
+    PORTABLE_NAME,
     MetricsAppender,
     markdown_table,
+    portable,
     write_config,
     write_gif,
     write_metrics,
@@ -50,9 +51,6 @@ from planners.extras import missing_extra
 
 Log = Callable[[str], None]
 """Where status lines go (the command: stderr)."""
-PORTABLE_NAME = re.compile(r"[A-Za-z0-9._-]+")
-"""A run folder's name: letters, digits, ``-``, ``_`` and ``.`` only, so that it means the same
-on every file system and needs no quoting in any shell."""
 MAX_NAME = 200
 """Longest run folder name (file systems take 255 bytes; the ``-N`` suffix needs a few)."""
 
@@ -184,11 +182,6 @@ def create_run_dir(out: Path, name: str, overwrite: bool = False) -> Path:
     probe.write_text("")
     probe.unlink()
     return run_dir
-
-
-def portable(text: str) -> str:
-    """``text`` as a :data:`PORTABLE_NAME`: each run of other characters becomes one ``-``."""
-    return re.sub(r"[^A-Za-z0-9._-]+", "-", text)
 
 
 def run_name(places: Sequence[str], policies: Sequence[str], seeds: Sequence[int]) -> str:

@@ -25,7 +25,8 @@ from planners.evaluation import episode
 from planners.evaluation.episode import EpisodeSpec, run_spec
 from planners.evaluation.jobs import JobResults
 from planners.evaluation.pool import numba_cache_is_cold, run_jobs
-from planners.evaluation.sweep import MAX_NAME, PORTABLE_NAME, RunOptions, create_run_dir, run_name
+from planners.evaluation.report import PORTABLE_NAME
+from planners.evaluation.sweep import MAX_NAME, RunOptions, create_run_dir, run_name
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--policy", "pure-pursuit", "--scenario", "lap", "--v-ref", "8", "--time-limit", "1",

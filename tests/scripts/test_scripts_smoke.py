@@ -41,7 +41,7 @@ def test_policy_options_reach_the_run_and_name_its_rows(tmp_path):
         assert [row[0] for row in csv.reader(fh)][1:] == ["pure-pursuit", policy]
     assert f"| {policy} | parked |" in (run / "summary.md").read_text()
     tops = sorted(p.name for p in run.glob("top_parked_*.png"))
-    assert tops == ["top_parked_pure-pursuit-lookahead_time=1.6,lateral_accel_max=3_v8_mu0.7"
+    assert tops == ["top_parked_pure-pursuit-lookahead_time-1.6-lateral_accel_max-3_v8_mu0.7"
                     "_seed0.png", "top_parked_pure-pursuit_v8_mu0.7_seed0.png"]
 
 
