@@ -517,7 +517,7 @@ def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
                   top_views: bool = True, compute_times: bool = True) -> list[Path]:
     """Save the figures that fit the scenarios present; returns the PNG paths.
 
-    File names are :data:`~planners.evaluation.report.PORTABLE_NAME` s (a policy's options
+    File names are portable (:func:`~planners.evaluation.report.portable`: a policy's options
     ``ga-mpc:n_pop=100`` are ``ga-mpc-n_pop-100`` in them).
 
     ``top_views=False`` skips the one-per-episode top views (the comparison figures stay);
