@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -12,6 +13,15 @@ from pathlib import Path
 from ga_drive_env.scenarios import get_scenario
 from planners.evaluation.episode import EpisodeResult, EvalConfig
 from planners.evaluation.metrics import METRICS, Metric
+
+PORTABLE_NAME = re.compile(r"[A-Za-z0-9._-]+")
+"""A run folder's or a written file's name: letters, digits, ``-``, ``_`` and ``.`` only, so
+that it means the same on every file system and needs no quoting in any shell."""
+
+
+def portable(text: str) -> str:
+    """``text`` as a :data:`PORTABLE_NAME`: each run of other characters becomes one ``-``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", text)
 
 
 def summary_columns(table: Sequence[Metric] = METRICS) -> tuple[tuple[str, str, str], ...]:
@@ -27,6 +37,16 @@ def _json_value(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
     return value
+
+
+def csv_row(row: dict) -> dict:
+    """``row`` as metrics.csv writes it: a missing value is an empty cell, inf stays ``inf``.
+
+    Missing is NaN in an episode's metrics and None in metrics.json; CSV readers (pandas,
+    spreadsheets) read an empty cell as missing.
+    """
+    return {k: "" if v is None or (isinstance(v, float) and math.isnan(v)) else v
+            for k, v in row.items()}
 
 
 def format_cell(value, fmt: str) -> str:
@@ -77,7 +97,7 @@ def write_metric_rows(rows: Sequence[dict], out_dir: Path,
         writer = csv.DictWriter(fh, fieldnames=[m.name for m in table], extrasaction="ignore")
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: "nan" if v is None else v for k, v in row.items()})
+            writer.writerow(csv_row(row))
     return [json_path, csv_path]
 
 
@@ -119,7 +139,7 @@ class MetricsAppender:
         """Append the row of ``result`` (``index``: its place in the sweep, unused)."""
         with self.path.open("a", newline="") as fh:
             csv.DictWriter(fh, fieldnames=self.fields, extrasaction="ignore").writerow(
-                result.metrics)
+                csv_row(result.metrics))
 
 
 def read_metrics(path: Path) -> list[dict]:

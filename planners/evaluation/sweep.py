@@ -38,8 +38,10 @@ from planners.evaluation.jobs import DEFAULT_THREADS, JobResults
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS, numba_cache_is_cold, worker_count
 from planners.evaluation.report import (
+    PORTABLE_NAME,
     MetricsAppender,
     markdown_table,
+    portable,
     write_config,
     write_gif,
     write_metrics,
@@ -49,6 +51,8 @@ from planners.extras import missing_extra
 
 Log = Callable[[str], None]
 """Where status lines go (the command: stderr)."""
+MAX_NAME = 200
+"""Longest run folder name (file systems take 255 bytes; the ``-N`` suffix needs a few)."""
 
 
 @dataclass(frozen=True)
@@ -58,10 +62,11 @@ class RunOptions:
     out: Path = Path("results")
     """Parent folder of the run folder."""
     run_name: str | None = None
-    """The run folder under ``out``, a plain name; None: scenarios_policies_seeds_time. A
-    folder that exists gets a suffix -2, -3, ... unless ``overwrite``."""
+    """The run folder under ``out``, a :data:`PORTABLE_NAME` of at most :data:`MAX_NAME`
+    characters; None: scenarios_policies_seeds_time (:func:`run_name`). A folder that exists
+    gets a suffix -2, -3, ... unless ``overwrite``."""
     overwrite: bool = False
-    """Write into an existing ``run_name`` folder instead of a new one."""
+    """Write into an existing ``run_name`` folder instead of a new one (needs ``run_name``)."""
     workers: int | None = None
     """Pool: processes (None: 1; capped at min(episodes, cores)); Ray: tasks at once (None:
     the cores of a local Ray, no limit on a cluster)."""
@@ -83,10 +88,15 @@ class RunOptions:
         owner = "RunOptions"
         if self.run_name is not None:
             name = self.run_name
-            separators = [c for c in ("/", os.sep, os.altsep, "\0") if c and c in name]
-            if not name.strip() or name in (".", "..") or separators:
-                raise ConfigError(owner, "run_name", f"must be a plain folder name (no path "
-                                  f"separators, not '.' or '..'), got {name!r}")
+            if (not PORTABLE_NAME.fullmatch(name) or name in (".", "..")
+                    or len(name) > MAX_NAME):
+                raise ConfigError(owner, "run_name", f"must be a portable folder name: "
+                                  f"letters, digits, '-', '_' and '.' only, not '.' or '..', "
+                                  f"at most {MAX_NAME} characters, got {name!r}")
+        elif self.overwrite:
+            raise ConfigError(owner, "overwrite", "needs a run_name, the folder to write into "
+                              "again (without one every run gets a new folder), got "
+                              "run_name=None")
         if self.backend not in BACKENDS:
             raise ConfigError(owner, "backend", f"must be one of {BACKENDS}, got "
                                                 f"{self.backend!r}")
@@ -143,7 +153,7 @@ class SweepOutcome:
     run_dir: Path
     """The run folder."""
     files: list[Path]
-    """Every file written into it."""
+    """Every file this run wrote into it, once each (a reused folder may hold others)."""
     table: str | None
     """The summary table to print (None when interrupted or nothing finished)."""
 
@@ -175,11 +185,16 @@ def create_run_dir(out: Path, name: str, overwrite: bool = False) -> Path:
 
 
 def run_name(places: Sequence[str], policies: Sequence[str], seeds: Sequence[int]) -> str:
-    """places_policies_seeds_timestamp, made safe as a folder name."""
+    """``places_policies_seed<seeds>_<YYYYmmdd-HHMMSS>``, a :data:`PORTABLE_NAME`.
+
+    The items of each list are joined by ``.``, other characters than the portable ones
+    become ``-`` (``ga-mpc:n_pop=100`` is ``ga-mpc-n_pop-100``), and the part before the time
+    is cut to keep the name within :data:`MAX_NAME` characters.
+    """
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    name = (f"{'+'.join(places)}_{'+'.join(policies)}"
-            f"_seed{'+'.join(map(str, seeds))}_{stamp}")
-    return name.replace(":", "-").replace("/", "-").replace(os.sep, "-")
+    described = portable(f"{'.'.join(places)}_{'.'.join(policies)}"
+                         f"_seed{'.'.join(map(str, seeds))}")
+    return f"{described[:MAX_NAME - len(stamp) - 1]}_{stamp}"
 
 
 def execution_line(options: RunOptions, n_jobs: int, workers: int, ray_info=None) -> str:
@@ -230,19 +245,22 @@ def _places(config: Sweep) -> tuple[str, ...]:
     return config.scenarios
 
 
-def _report_failures(results: JobResults, n_jobs: int, run_dir: Path, log: Log) -> None:
-    """failures.json and a line per failed episode; the interruption's line."""
+def _report_failures(results: JobResults, n_jobs: int, run_dir: Path, log: Log) -> list[Path]:
+    """failures.json and a line per failed episode; the interruption's line; the files."""
+    written = []
     if results.failures:
         path = run_dir / "failures.json"
         path.write_text(json.dumps([{"episode": f.label, "error": f.error,
                                      "traceback": f.traceback} for f in results.failures],
                                    indent=2))
+        written.append(path)
         log(f"{len(results.failures)} of {n_jobs} episodes failed (tracebacks in {path}):")
         for failure in results.failures:
             log(f"  {failure}")
     if results.interrupted:
         log(f"interrupted: {len(results)} of {n_jobs} episodes finished; their rows are in "
             f"{run_dir / 'metrics.csv'}")
+    return written
 
 
 def _write_summary(config: Sweep, results: JobResults, run_dir: Path, title: str) -> Path:
@@ -299,7 +317,7 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
         log(execution_line(options, n_jobs, workers, ray_info))
         if cold_kernels(config.policies):
             log("compiling kernels (first run only): the first episodes take longer")
-        write_config(config, run_dir)
+        files = [write_config(config, run_dir)]
         start = time.perf_counter()
         results = evaluate(config, progress=options.progress, backend=options.backend,
                            ray_address=options.ray_address, threads=options.threads,
@@ -307,12 +325,12 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
         wall = time.perf_counter() - start
     title = (f"ga-drive on highway-env {config.bridge.env_id}: {name}"
              if isinstance(config, HighwayEvalConfig) else f"ga-drive evaluation {name}")
-    files = write_metrics(results, run_dir)
+    files += write_metrics(results, run_dir)
     files.append(_write_summary(config, results, run_dir, title))
-    _report_failures(results, n_jobs, run_dir, log)
+    files += _report_failures(results, n_jobs, run_dir, log)
     table = None
     if results and not results.interrupted:
         more, table = _write_report(config, results, run_dir, options)
         files += more
     log(f"{len(results)} of {n_jobs} episodes in {wall:.1f} s ({options.backend})")
-    return SweepOutcome(results, run_dir, files, table)
+    return SweepOutcome(results, run_dir, list(dict.fromkeys(files)), table)
