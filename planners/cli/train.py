@@ -19,6 +19,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from planners.cli.parser import CommandParser
 from planners.errors import ConfigError
 from planners.evaluation.pool import BACKENDS, worker_count
 from planners.evaluation.sweep import RunOptions
@@ -62,8 +63,8 @@ def torch_build_report() -> list[str]:
 def build_parser() -> argparse.ArgumentParser:
     """The command line; defaults are :class:`~planners.training.train.TrainConfig`'s."""
     d = TrainConfig()
-    p = argparse.ArgumentParser(prog="ga-drive-train", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = CommandParser(prog="ga-drive-train", description=__doc__,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--algorithm", choices=["ppo", "sac"], default=d.algorithm)
     p.add_argument("--timesteps", type=int, default=d.total_timesteps,
                    help=f"environment steps, all cars together (default {d.total_timesteps})")

@@ -51,9 +51,7 @@ def installed_commands() -> list:
     for name, target in sorted(scripts.items()):
         module, _, function = target.partition(":")
         main = getattr(importlib.import_module(module), function)
-        marks = ([pytest.mark.xfail(strict=True, reason="train.py's parser is not the shared "
-                                    "CommandParser yet")] if name == "ga-drive-train" else [])
-        commands.append(pytest.param(name, main, id=name, marks=marks))
+        commands.append(pytest.param(name, main, id=name))
     return commands
 
 
