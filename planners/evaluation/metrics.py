@@ -229,8 +229,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("first_plan_ms", "ms", "compute time of the first step (compilation, warm-up), "
            "left out of the plan_time columns", "{:.2f}", compute=_plan_time("first_plan_ms")),
 )
-"""Every metric column, in CSV order; the first 23 are the documented contract, more may
-follow (append new ones)."""
+"""Every metric column, in CSV order (the README documents each); a new column is appended,
+so that files written before it keep their columns' positions."""
 
 TIMING_COLUMNS = ("plan_time_mean_ms", "plan_time_p95_ms", "plan_time_max_ms", "real_time_factor",
                   "first_plan_ms")
