@@ -8,8 +8,10 @@ a new format or a new kind of point columns is one entry.
 CSV (comma or semicolon separated, UTF-8 with or without a byte-order mark; lines starting
 with ``#`` are comments, except that a last comment line just before the data that names
 as many columns as the data has is the header, as in the TUM racetrack database and the
-F1TENTH racetracks, ``# x_m,y_m,w_tr_right_m,w_tr_left_m``). Columns, with the names
-recognised for each:
+F1TENTH racetracks, ``# x_m,y_m,w_tr_right_m,w_tr_left_m``). A file whose first data row
+is all numbers with no such header has no header: its two columns are ``x,y`` [m], as
+``np.savetxt(path, xy, delimiter=",")`` writes them (latitudes and longitudes, widths and
+knots need a header). Columns, with the names recognised for each:
 
 | kind          | columns                                                                   |
 |---------------|---------------------------------------------------------------------------|
@@ -151,6 +153,27 @@ def _is_number(field: str) -> bool:
     return True
 
 
+def _header_of(fields: list[str], last_comment: str, delimiter: str, lineno: int
+               ) -> list[str]:
+    """The header of a CSV whose first non-comment line (number ``lineno``) is ``fields``.
+
+    ``fields`` itself when they are names; else the last comment line before them when it
+    names as many columns; else :data:`HEADERLESS_COLUMNS` (ValueError unless there are as
+    many fields).
+    """
+    if not all(_is_number(f) for f in fields):
+        return fields
+    named = [f.strip() for f in last_comment.split(delimiter)]
+    if len(named) == len(fields) and not any(_is_number(f) for f in named):
+        return named
+    if len(fields) != len(HEADERLESS_COLUMNS):
+        raise ValueError(f"line {lineno}: a CSV without a header line must have "
+                         f"{len(HEADERLESS_COLUMNS)} columns, {','.join(HEADERLESS_COLUMNS)} [m]; "
+                         f"got {len(fields)}: name the columns in a header line (x,y or "
+                         "lat,lon, and the width columns)")
+    return list(HEADERLESS_COLUMNS)
+
+
 def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], list[str]]:
     """Columns by (normalised) name and the comment lines."""
     text = _read_text(path)
@@ -170,15 +193,8 @@ def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], list[str]]:
             continue
         fields = [f.strip() for f in next(csv.reader(io.StringIO(line), delimiter=delimiter))]
         if header is None:
-            if all(_is_number(f) for f in fields) and comments:
-                named = [f.strip() for f in comments[-1][1].split(delimiter)]
-                if len(named) == len(fields) and not any(_is_number(f) for f in named):
-                    header = named
-            if header is None:
-                if all(_is_number(f) for f in fields):
-                    raise ValueError(f"line {lineno}: data before any header line (x,y or "
-                                     "lat,lon)")
-                header = fields
+            header = _header_of(fields, comments[-1][1] if comments else "", delimiter, lineno)
+            if header is fields:
                 continue
         if len(fields) != len(header):
             raise ValueError(f"line {lineno}: {len(fields)} fields, header has {len(header)}")
@@ -253,6 +269,8 @@ POINT_COLUMNS = (
     PointColumns(("lat", "lon"), "deg", local_tangent_plane),
 )
 """Point columns a CSV may have, in order of preference."""
+HEADERLESS_COLUMNS = ("x", "y")
+"""The columns of a CSV whose first data row comes with no header (``np.savetxt``'s) [m]."""
 KNOT_COLUMNS = ("s", "x", "y", "tx", "ty")
 """Columns of a knots file (``Track.write_knots_csv``), read back with no refit."""
 

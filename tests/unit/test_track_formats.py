@@ -201,6 +201,25 @@ def test_suffixes_and_error_texts_come_from_the_registry(tmp_path, monkeypatch):
         Track.from_csv(bad)
 
 
+# --- headerless x,y (#22) ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("savetxt", [
+    {},  # what np.savetxt(path, xy, delimiter=",") writes: numbers from the first line
+    {"header": "surveyed 2024", "fmt": "%.4f"},  # a comment line that names no columns
+])
+def test_headerless_xy_csv_is_read_as_x_y_metres(tmp_path, savetxt):
+    xy = ring(20.0, 400)
+    headed, bare = tmp_path / "headed.csv", tmp_path / "bare.csv"
+    np.savetxt(headed, xy, delimiter=",", header="x,y", comments="",
+               fmt=savetxt.get("fmt", "%.18e"))
+    np.savetxt(bare, xy, delimiter=",", **savetxt)
+    assert not bare.read_text().startswith("x")
+    line = read_centreline(bare)
+    np.testing.assert_array_equal(line.xy, read_centreline(headed).xy)
+    assert line.width_left is None and line.knots is None
+    assert Track.from_csv(bare).length == pytest.approx(Track.from_csv(headed).length, abs=0.0)
+
+
 # --- bad files: a ValueError that names the file (#13) -----------------------------------------
 
 def test_byte_order_mark_is_accepted(tmp_path):
@@ -216,7 +235,7 @@ def test_byte_order_mark_is_accepted(tmp_path):
     (b"", "empty"),
     (b"x,y\n1,2\n\xff\xfe,3\n", "not UTF-8"),
     ("lat,lon\n45.0,9.0\n".encode("utf-16"), "not UTF-8"),
-    (b"1,2\n3,4\n", "data before any header"),
+    (b"1,2,3\n4,5,6\n", "line 1: a CSV without a header line must have 2 columns, x,y"),
 ])
 def test_bad_files_raise_value_error_naming_the_file(tmp_path, content, problem):
     path = tmp_path / "bad.csv"
