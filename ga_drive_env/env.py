@@ -13,7 +13,7 @@ from gymnasium import spaces
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.cost import CostWeights
-from ga_drive_env.friction import write_friction
+from ga_drive_env.friction import FrictionProfile, write_friction
 from ga_drive_env.info import info_of
 from ga_drive_env.kernels.chs import heading_curvature
 from ga_drive_env.kernels.clearance import ego_clearances
@@ -31,7 +31,7 @@ from ga_drive_env.kernels.episode import (
 from ga_drive_env.kernels.obstacles import IO_S
 from ga_drive_env.observation import build_observation, observation_space
 from ga_drive_env.obstacles import as_array, check_on_track
-from ga_drive_env.scenarios import get_scenario
+from ga_drive_env.scenarios import check_scenario_on_track, get_scenario
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from ga_drive_env.tracks.track import load_track
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
@@ -116,6 +116,9 @@ class UrbanLapEnv(gym.Env):
         self.render_mode = render_mode
         self.scenario = get_scenario(self.config.scenario)
         self.track = load_track(self.config.track)
+        check_scenario_on_track(self.scenario, self.track,
+                                own_obstacles=self.config.obstacles is not None,
+                                own_friction=isinstance(self.config.mu, FrictionProfile))
         self.v_ref = (self.scenario.default_v_ref if self.config.v_ref is None
                       else float(self.config.v_ref))
         self.friction = self.scenario.plant_friction(self.config.mu)

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from ga_drive_env.checks import check_bool
 from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.obstacles import EllipseObstacle
+from ga_drive_env.tracks.track import Track, is_urban_lap
 
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
@@ -93,6 +94,21 @@ class ScenarioSpec:
             return mu
         profile = self.friction or FrictionProfile(base=self.default_mu)
         return profile if mu is None else dataclasses.replace(profile, base=float(mu))
+
+    def urban_lap_layout(self, own_obstacles: bool = False, own_friction: bool = False
+                         ) -> tuple[str, ...]:
+        """What of this scenario is placed at abscissae of the urban lap (its ``s`` values).
+
+        Its obstacles unless the env is given its own (``own_obstacles``), its friction
+        patches unless it is given a friction profile (``own_friction``); empty: the scenario
+        fits any track.
+        """
+        placed = []
+        if self.obstacles and not own_obstacles:
+            placed.append(f"{len(self.obstacles)} obstacle(s)")
+        if self.friction is not None and self.friction.patches and not own_friction:
+            placed.append(f"{len(self.friction.patches)} friction patch(es)")
+        return tuple(placed)
 
     def paper_outcome_at(self, mu: float) -> str:
         """What the paper reports for this experiment at plant friction ``mu`` [-]."""
@@ -186,3 +202,29 @@ def get_scenario(name: str) -> ScenarioSpec:
     if name not in table:
         raise ValueError(f"scenario must be one of {sorted(table)}, got {name!r}")
     return table[name]
+
+
+def any_track_scenarios() -> tuple[str, ...]:
+    """Evaluation scenarios that fit any track: no obstacles and no friction patches."""
+    return tuple(name for name in SCENARIO_NAMES if not get_scenario(name).urban_lap_layout())
+
+
+def check_scenario_on_track(scenario: ScenarioSpec, track: Track, own_obstacles: bool = False,
+                            own_friction: bool = False) -> None:
+    """ValueError when ``scenario`` would put the urban lap's layout on another ``track``.
+
+    A scenario's obstacles and friction patches are abscissae laid out for the urban lap
+    (``data/scenarios.json``, each with its reason); on another road the same abscissae
+    fall wherever they fall. So on a track other than the urban lap (:func:`is_urban_lap`),
+    a scenario is allowed when it has neither (:func:`any_track_scenarios`) or when the
+    caller places them (``own_obstacles``: ``obstacles=`` given; ``own_friction``: a
+    ``FrictionProfile`` given as ``mu``).
+    """
+    placed = scenario.urban_lap_layout(own_obstacles, own_friction)
+    if placed and not is_urban_lap(track):
+        raise ValueError(
+            f"EnvConfig.scenario {scenario.name!r} places its {' and '.join(placed)} at "
+            f"abscissae laid out for the urban lap, not for the track {track.name!r}: on another "
+            f"track the scenario must be one of {list(any_track_scenarios())} (no obstacles or "
+            "friction patches), or obstacles= (and, for friction patches, a FrictionProfile as "
+            f"mu=) must be given for that track; got scenario={scenario.name!r}")

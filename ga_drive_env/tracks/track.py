@@ -23,6 +23,7 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import NamedTuple
 
@@ -518,6 +519,23 @@ class Track:
         with open(path, "w", encoding="utf-8") as f:
             f.write(header + names + "\n")
             np.savetxt(f, np.column_stack(columns), fmt="%.17g", delimiter=",")
+
+
+@cache
+def _urban_lap_centreline() -> tuple[np.ndarray, np.ndarray]:
+    lap = Track.urban_lap()
+    return lap.s_knots, lap.points
+
+
+def is_urban_lap(track: Track) -> bool:
+    """Whether ``track`` has the shipped urban lap's centreline (knot abscissae and positions).
+
+    Its name, road width and bounds do not matter: the scenarios' abscissae are laid out on
+    this centreline (:func:`ga_drive_env.scenarios.check_scenario_on_track`).
+    """
+    s_knots, points = _urban_lap_centreline()
+    return (track.s_knots.shape == s_knots.shape and np.array_equal(track.s_knots, s_knots)
+            and np.array_equal(track.points, points))
 
 
 def load_track(spec: str | os.PathLike | Track) -> Track:

@@ -25,7 +25,7 @@ from ga_drive_env.friction import FrictionPatch, FrictionProfile
 from ga_drive_env.highway.bridge import ENV_PREFIX, BridgeConfig
 from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.kernels.vehicle import with_friction
-from ga_drive_env.scenarios import get_scenario
+from ga_drive_env.scenarios import check_scenario_on_track, get_scenario
 from ga_drive_env.tracks.track import load_track
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
@@ -326,10 +326,16 @@ class EvalConfig:
                                                 and self.time_limit > 0):
             raise ConfigError(owner, "time_limit", f"must be > 0 s, got {self.time_limit:g}")
         try:
-            length = load_track(self.track).length
+            track = load_track(self.track)
         except ValueError as err:
             raise ConfigError.of(owner, "track", err) from None
-        self._check_env_values(owner, length)
+        for name in self.scenarios:
+            try:
+                check_scenario_on_track(get_scenario(name), track,
+                                        own_friction=self.friction_patches is not None)
+            except ValueError as err:
+                raise ConfigError.of(owner, "scenarios", err) from None
+        self._check_env_values(owner, track.length)
 
     def _check_env_values(self, owner: str, length: float) -> None:
         """Each episode's speed, friction and time limit as its env takes them, field by field."""

@@ -1,6 +1,7 @@
 """The env through its public API: checkers, seeding, info, every ending, options, pickling,
 rendering."""
 
+import dataclasses
 import math
 import pickle
 
@@ -10,9 +11,12 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from ga_drive_env import ENV_ID, EllipseObstacle
+from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.info import TERMINATION_REASONS, TRUNCATION_REASONS
 from ga_drive_env.kernels.step import RUNNING, STATUS_NAMES
+from ga_drive_env.scenarios import any_track_scenarios
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y
+from ga_drive_env.tracks.track import Track, is_urban_lap
 
 
 def make(**kw):
@@ -214,6 +218,30 @@ def test_csv_track_is_accepted(tmp_path):
     assert env.unwrapped.track.length == pytest.approx(2 * np.pi * np.sqrt((40**2 + 25**2) / 2),
                                                        rel=0.02)
     env.step(np.zeros(2))
+
+
+@pytest.mark.parametrize(("scenario", "layout"), [
+    ("parked", "1 obstacle"), ("traffic", "3 obstacle"), ("wet_patch", "2 friction patch")])
+def test_urban_lap_layouts_are_refused_on_another_track(wide_road_track, scenario, layout):
+    with pytest.raises(ValueError, match=rf"^EnvConfig\.scenario '{scenario}' places its "
+                       rf"{layout}.* laid out for the urban lap, not for the track 'wide_circle'"
+                       rf".*one of \['lap', 'friction'\].*got scenario='{scenario}'$"):
+        make(track=wide_road_track, scenario=scenario)
+
+
+def test_another_track_takes_scenarios_without_layout_or_with_the_callers(wide_road_track):
+    assert any_track_scenarios() == ("lap", "friction")
+    for scenario in any_track_scenarios():
+        make(track=wide_road_track, scenario=scenario).reset(seed=0)
+    own = (EllipseObstacle(name="mine", s=60.0, y=1.0, v_s=2.0),)
+    _, info = make(track=wide_road_track, scenario="traffic", obstacles=own).reset(seed=0)
+    np.testing.assert_allclose(info["obstacles"][:, :2], [[60.0, 1.0]])
+    make(track=wide_road_track, scenario="wet_patch", mu=FrictionProfile(base=0.7)).reset(seed=0)
+    # the urban lap under another name and road width is still the urban lap's centreline
+    renamed = dataclasses.replace(Track.urban_lap(), name="renamed", road_width=6.0)
+    assert is_urban_lap(renamed) and not is_urban_lap(wide_road_track)
+    _, info = make(track=renamed, scenario="traffic").reset(seed=0)
+    assert info["obstacles"].shape == (3, 7)
 
 
 def test_pickle_round_trip():

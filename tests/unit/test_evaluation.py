@@ -84,6 +84,18 @@ def test_invalid_eval_config_raises_naming_the_field(changes, field, refused):
     assert exc.value.named("--x") == ("--x: " if refused else "--x ") + exc.value.problem
 
 
+def test_a_scenario_laid_out_on_the_urban_lap_is_refused_on_another_track(tmp_path):
+    angle = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False)
+    path = tmp_path / "oval.csv"
+    np.savetxt(path, np.column_stack((60 * np.cos(angle), 40 * np.sin(angle))), delimiter=",")
+    with pytest.raises(ConfigError, match=r"^EvalConfig\.scenarios: .*'traffic' places") as exc:
+        EvalConfig(scenarios=("lap", "traffic"), track=str(path))
+    assert exc.value.refused
+    EvalConfig(scenarios=("lap", "friction"), track=str(path))
+    EvalConfig(scenarios=("wet_patch",), track=str(path),
+               friction_patches=(FrictionPatch(20.0, 40.0, 0.3),))
+
+
 # --- one episode ---------------------------------------------------------------------------
 
 def traffic_env(time_limit: float = SHORT):
