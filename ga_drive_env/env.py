@@ -9,6 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
@@ -27,6 +28,7 @@ from ga_drive_env.kernels.episode import (
     env_step,
     make_cars,
     make_world,
+    time_limit_steps,
 )
 from ga_drive_env.kernels.obstacles import IO_S
 from ga_drive_env.observation import build_observation, observation_space
@@ -93,6 +95,8 @@ class UrbanLapEnv(gym.Env):
     non-finite plant state). Truncated on ``lap_complete`` (``laps`` driven) or ``time_limit``.
     ``info["termination"]`` says which. ``step`` after the end (or before the first
     ``reset``) raises RuntimeError; an obstacle overlapping the ego at reset raises ValueError.
+    The time limit is the env's own (no ``TimeLimit`` wrapper: it is seconds that depend on
+    the options); ``env.spec.max_episode_steps`` is it in steps (see :attr:`spec`).
 
     ## Arguments
     ``render_mode`` ("rgb_array" or "human") and every field of
@@ -103,6 +107,7 @@ class UrbanLapEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+    _spec: EnvSpec | None = None
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
         field_names = {f.name for f in dataclasses.fields(EnvConfig)}
@@ -141,7 +146,13 @@ class UrbanLapEnv(gym.Env):
         xy.setflags(write=False)
         bounds = (self.track.bound_low, self.track.bound_high)
         cfg = self.config
-        self.time_limit = self._time_limit()
+        self.time_limit = self._time_limit(self.v_ref)
+        """This episode's time limit [s] (:meth:`_time_limit`)."""
+        # v_ref_range draws v_ref per episode: the longest limit is the range's slowest
+        slowest = self.v_ref if cfg.v_ref_range is None else float(cfg.v_ref_range[0])
+        self.max_episode_steps = int(time_limit_steps(self._time_limit(slowest), CONTROL_PERIOD))
+        """The most control steps an episode lasts: its time limit in steps (with
+        ``v_ref_range``, the longest); ``env.spec.max_episode_steps`` reports it."""
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         self.observation_space = observation_space(cfg.n_preview, cfg.n_obstacles_observed)
@@ -187,11 +198,29 @@ class UrbanLapEnv(gym.Env):
         write_friction(self.friction, world, 0)
         self.world, self.cars = world, cars
 
-    def _time_limit(self) -> float:
-        """The configured time limit, else twice the lap time at v_ref plus 30 s [s]."""
+    def _time_limit(self, v_ref: float) -> float:
+        """The configured time limit, else twice the lap time at ``v_ref`` [m/s] plus 30 s [s]."""
         if self.config.time_limit is not None:
             return self.config.time_limit
-        return 2.0 * self.config.laps * self.track.length / max(self.v_ref, 1.0) + 30.0
+        return 2.0 * self.config.laps * self.track.length / max(v_ref, 1.0) + 30.0
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The spec ``gym.make`` gave this env, with this env's own ``max_episode_steps``.
+
+        The time limit is the env's own, not a :class:`gymnasium.wrappers.TimeLimit`: it is a
+        time [s] that depends on the options (``time_limit``, else ``v_ref``, ``laps`` and
+        the track), which no registered step count could follow. ``gym.make`` sets the spec
+        with ``max_episode_steps=None``; it is replaced by :attr:`max_episode_steps`, so a
+        ``TimeLimit`` built from this spec (``gym.make(env.spec)``) truncates at the step
+        where the env does, with the env's ``info``.
+        """
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        self._spec = (None if spec is None else
+                      dataclasses.replace(spec, max_episode_steps=self.max_episode_steps))
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -207,7 +236,7 @@ class UrbanLapEnv(gym.Env):
         rng = self.np_random
         if self.config.v_ref_range is not None:
             self.v_ref = float(rng.uniform(*self.config.v_ref_range))
-            self.time_limit = self._time_limit()
+            self.time_limit = self._time_limit(self.v_ref)
         w, c = self.world, self.cars
         k = int(w.n_obstacles[0])
         start_obstacles = w.obstacles_t0[0, :k]

@@ -84,7 +84,8 @@ class UrbanLapVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode DISABLED is not supported: use NEXT_STEP or "
                              "SAME_STEP")
-        options.pop("max_episode_steps", None)  # gym.make_vec passes the spec's (None)
+        # gym.make_vec passes a spec's step limit; each car ends its episodes itself (time_limit)
+        max_episode_steps = options.pop("max_episode_steps", None)
         first = UrbanLapEnv(**{**options, **(per_env[0] if per_env else {})})
         self.envs: list[UrbanLapEnv] = [first]
         for i in range(1, num_envs):
@@ -99,6 +100,11 @@ class UrbanLapVectorEnv(VectorEnv):
                                      f"share it ({getattr(first.config, name)!r} in sub-env 0)")
         if per_env and any("track" in o for o in per_env[1:]):
             raise ValueError("per_env may not set track: every sub-env drives the same track")
+        longest = max(env.max_episode_steps for env in self.envs)
+        if max_episode_steps is not None and max_episode_steps != longest:
+            raise ValueError(f"max_episode_steps must be None or {longest}, the sub-envs' own "
+                             "longest episode in steps: each ends its episodes at its time "
+                             f"limit, so set time_limit [s] instead; got {max_episode_steps!r}")
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
         self.single_observation_space = first.observation_space

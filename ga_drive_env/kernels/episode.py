@@ -188,6 +188,31 @@ def car_rows(world: World, cars: Cars, i: int) -> tuple[World, Cars]:
 
 
 @njit(cache=True)
+def time_is_up(time: float, time_limit: float) -> bool:
+    """The time-limit test of :func:`env_step`: the clock ``time`` [s] has reached the limit.
+
+    The clock is a sum of periods, so the test allows ``TIME_EPS`` of rounding.
+    """
+    return time >= time_limit - TIME_EPS
+
+
+@njit(cache=True)
+def time_limit_steps(time_limit: float, period: float) -> int:
+    """Control steps after which :func:`env_step` ends an episode on ``time_limit`` [s].
+
+    The clock is summed as :func:`env_step` sums it (``period`` [s] added from 0 each step),
+    so the count is exact whatever the rounding of the sum.
+    """
+    time = 0.0
+    steps = 0
+    while True:
+        time += period
+        steps += 1
+        if time_is_up(time, time_limit):
+            return steps
+
+
+@njit(cache=True)
 def env_step(i, a0, a1, world, cars, params):
     """One control period of car ``i``: writes its step outputs into ``cars``.
 
@@ -213,7 +238,7 @@ def env_step(i, a0, a1, world, cars, params):
     if end == RUNNING:
         if x[IX_S] - cars.start_s[i] >= sp.lap_distance:
             end = LAP_COMPLETE
-        elif cars.times[i] >= cars.time_limits[i] - TIME_EPS:
+        elif time_is_up(cars.times[i], cars.time_limits[i]):
             end = TIME_LIMIT
     k = world.n_obstacles[i]
     gaps = world.gaps[i, :k]

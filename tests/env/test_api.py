@@ -244,6 +244,44 @@ def test_another_track_takes_scenarios_without_layout_or_with_the_callers(wide_r
     assert info["obstacles"].shape == (3, 7)
 
 
+def run_zero_actions(env, seed=0):
+    """(obs, reward, terminated, truncated, termination) of each step until the end."""
+    env.reset(seed=seed)
+    steps = []
+    while True:
+        obs, r, term, trunc, info = env.step(np.zeros(2))
+        steps.append((obs.tobytes(), r, term, trunc, info["termination"]))
+        if term or trunc:
+            return steps
+
+
+@pytest.mark.parametrize("options", [
+    {"time_limit": 0.15}, {"time_limit": 7.3}, {"time_limit": 12.345},
+    {"laps": 0.01},  # the default limit: twice the lap time at max(v_ref, 1 m/s) plus 30 s
+])
+def test_spec_max_episode_steps_is_the_step_the_time_limit_truncates(options):
+    env = make(v_ref=0.0, **options)  # standing still: only the time limit ends the episode
+    assert gym.spec(ENV_ID).max_episode_steps is None  # the registry has none: it depends
+    limit = env.spec.max_episode_steps
+    assert env.unwrapped.spec.max_episode_steps == limit == env.unwrapped.max_episode_steps
+    own = run_zero_actions(env)
+    assert len(own) == limit and own[-1][2:] == (False, True, "time_limit")
+    assert limit * env.unwrapped.dt == pytest.approx(env.unwrapped.time_limit, abs=0.05)
+    # a TimeLimit built from the spec truncates at the same step, with the env's info
+    remade = gym.make(env.spec)
+    assert isinstance(remade, gym.wrappers.TimeLimit) and remade.spec.max_episode_steps == limit
+    assert run_zero_actions(remade) == own
+
+
+def test_spec_max_episode_steps_with_a_v_ref_range_is_the_longest_episode():
+    drawn = make(v_ref_range=(6.0, 9.0))
+    assert drawn.spec.max_episode_steps == make(v_ref=6.0).spec.max_episode_steps
+    assert make(v_ref=9.0).spec.max_episode_steps < drawn.spec.max_episode_steps
+    for seed in range(3):
+        drawn.reset(seed=seed)
+        assert drawn.unwrapped.time_limit <= drawn.spec.max_episode_steps * drawn.unwrapped.dt
+
+
 def test_pickle_round_trip():
     env = make(scenario="traffic").unwrapped
     env.reset(seed=3)

@@ -110,6 +110,19 @@ def test_bad_batches_are_refused_naming_the_field(kwargs, message):
         UrbanLapVectorEnv(**kwargs)
 
 
+def test_a_step_limit_is_the_cars_own_or_refused():
+    single = gym.make(ENV_ID, scenario="lap", time_limit=SHORT)
+    steps = single.spec.max_episode_steps
+    assert steps == 120
+    # gym.make_vec passes the spec's step limit: the cars' own is accepted, another refused
+    venv = gym.make_vec(single.spec, num_envs=2, vectorization_mode="vector_entry_point")
+    assert [env.max_episode_steps for env in venv.unwrapped.envs] == [steps, steps]
+    with pytest.raises(ValueError, match=rf"^max_episode_steps must be None or {steps}, .*"
+                       r"set time_limit \[s\] instead; got 50$"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                     time_limit=SHORT, max_episode_steps=50)
+
+
 def test_sub_envs_write_the_batch_in_place_and_the_batch_reads_no_private_attribute():
     venv = make_vec()
     for i, env in enumerate(venv.envs):
