@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import warnings
+from collections.abc import Mapping
+
 import numpy as np
 
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_Y
@@ -13,6 +18,41 @@ VIEW_SIZE = 60.0
 """Side of the square view that follows the ego [m]."""
 FRAME_PIXELS = 480
 """Frame side [px]."""
+
+
+WINDOW_TOOLKITS = ("gtk", "qt", "tk", "wx")
+"""Prefixes of matplotlib's backends that open a window through a display server (X11 or
+Wayland on Linux)."""
+
+
+def _non_interactive_backends() -> list[str]:
+    try:
+        from matplotlib.backends import BackendFilter, backend_registry
+    except ImportError:  # matplotlib < 3.9
+        from matplotlib.rcsetup import non_interactive_bk
+
+        return [b.lower() for b in non_interactive_bk]
+    return backend_registry.list_builtin(BackendFilter.NON_INTERACTIVE)
+
+
+def human_window_problem(backend: str, environ: Mapping[str, str] = os.environ,
+                         platform: str = sys.platform) -> str | None:
+    """Why ``render_mode="human"`` shows no window with matplotlib ``backend``, or None.
+
+    A non-interactive backend (Agg, which matplotlib falls back to without a display, or one
+    set by ``MPLBACKEND``) draws frames into memory only; on Linux a window toolkit needs
+    ``DISPLAY`` or ``WAYLAND_DISPLAY``. Notebook and other backends are taken at their word.
+    """
+    name = backend.lower()
+    no_display = platform.startswith("linux") and not (environ.get("DISPLAY")
+                                                       or environ.get("WAYLAND_DISPLAY"))
+    missing = "no DISPLAY or WAYLAND_DISPLAY is set"
+    if name in _non_interactive_backends():
+        return (f"matplotlib's backend is {backend!r}, which opens no window"
+                + (f" ({missing})" if no_display else ""))
+    if no_display and name.startswith(WINDOW_TOOLKITS):
+        return f"{missing} for matplotlib's {backend!r} window"
+    return None
 
 
 def ellipse_outline(cx: float, cy: float, heading: float, a: float, b: float,
@@ -37,7 +77,13 @@ class Renderer:
         else:
             import matplotlib.pyplot as plt
 
-            if matplotlib.get_backend().lower() != "agg":
+            problem = human_window_problem(matplotlib.get_backend())
+            if problem is not None:
+                warnings.warn(f"render_mode='human' shows no window: {problem}. Use "
+                              "render_mode='rgb_array' and record the frames, e.g. with "
+                              "gymnasium.wrappers.RecordVideo (the 'video' extra)",
+                              UserWarning, stacklevel=3)
+            else:
                 plt.ion()
             self._fig = plt.figure(figsize=(FRAME_PIXELS / 100, FRAME_PIXELS / 100), dpi=100)
         from matplotlib.backends.backend_agg import FigureCanvasAgg

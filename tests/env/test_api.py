@@ -4,6 +4,7 @@ rendering."""
 import dataclasses
 import math
 import pickle
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +15,7 @@ from ga_drive_env import ENV_ID, EllipseObstacle
 from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.info import TERMINATION_REASONS, TRUNCATION_REASONS
 from ga_drive_env.kernels.step import RUNNING, STATUS_NAMES
+from ga_drive_env.render import human_window_problem
 from ga_drive_env.scenarios import any_track_scenarios
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y
 from ga_drive_env.tracks.track import Track, is_urban_lap
@@ -314,17 +316,58 @@ def test_rgb_array_frame_is_drawn():
     assert ((centre[:, 2] - centre[:, 0]) > 60).any()
 
 
-def test_human_mode_works_headless_and_closes_its_window():
+def human_window_warnings(caught) -> list[str]:
+    return [str(w.message) for w in caught if issubclass(w.category, UserWarning)
+            and "render_mode='human' shows no window" in str(w.message)]
+
+
+def test_human_mode_without_a_display_warns_once_and_closes_its_window(monkeypatch):
     plt = pytest.importorskip("matplotlib.pyplot")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     before = set(plt.get_fignums())
     env = make(render_mode="human")
-    obs, _ = env.reset(seed=0)
-    obs, _, _, _, _ = env.step(np.zeros(2))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        obs, _ = env.reset(seed=0)
+        obs, _, _, _, _ = env.step(np.zeros(2))
+        assert env.render() is None  # human mode draws into its window and returns nothing
+        env.reset(seed=1)
+    (message,) = human_window_warnings(caught)  # once, not at every frame
+    assert "no DISPLAY or WAYLAND_DISPLAY is set" in message
+    assert "render_mode='rgb_array'" in message and "gymnasium.wrappers.RecordVideo" in message
     assert env.observation_space.contains(obs)
-    assert env.render() is None  # human mode draws into its window and returns nothing
     assert len(set(plt.get_fignums()) - before) == 1
     env.close()
     assert set(plt.get_fignums()) == before
+
+
+def test_human_mode_on_a_non_interactive_backend_warns_naming_it(monkeypatch):
+    plt = pytest.importorskip("matplotlib.pyplot")
+    plt.switch_backend("agg")
+    monkeypatch.setenv("DISPLAY", ":0")
+    env = make(render_mode="human")
+    with pytest.warns(UserWarning, match=r"matplotlib's backend is 'agg', which opens no window\. "
+                                         r"Use render_mode='rgb_array'") as caught:
+        env.reset(seed=0)
+    assert "DISPLAY" not in str(caught[0].message)
+    env.close()
+
+
+@pytest.mark.parametrize(("backend", "environ", "platform", "problem"), [
+    ("agg", {}, "linux", "backend is 'agg', which opens no window (no DISPLAY or WAYLAND"),
+    ("pdf", {"DISPLAY": ":0"}, "linux", "backend is 'pdf', which opens no window"),
+    ("TkAgg", {}, "linux", "no DISPLAY or WAYLAND_DISPLAY is set for matplotlib's 'TkAgg'"),
+    ("QtAgg", {"DISPLAY": ""}, "linux", "no DISPLAY or WAYLAND_DISPLAY is set"),
+    ("TkAgg", {"DISPLAY": ":0"}, "linux", None),
+    ("QtAgg", {"WAYLAND_DISPLAY": "wayland-0"}, "linux", None),
+    ("macosx", {}, "darwin", None),
+    ("TkAgg", {}, "win32", None),
+    ("module://matplotlib_inline.backend_inline", {}, "linux", None),  # a notebook's
+])
+def test_human_window_problem(backend, environ, platform, problem):
+    found = human_window_problem(backend, environ, platform)
+    assert found is None if problem is None else problem in found
 
 
 def test_plant_friction_is_not_the_planners():
