@@ -1,4 +1,4 @@
-"""Our policies in highway-env (``racetrack-v0``): the state, obstacle and action translation.
+"""Our policies in highway-env (``racetrack-v1``): the state, obstacle and action translation.
 
 :class:`BridgeConfig` says how a highway-env env is configured and driven; the functions here
 translate between its world and ours. :class:`ga_drive_env.highway.env.HighwayBridgeEnv` is
@@ -34,7 +34,7 @@ bounds); then one of three mappings drives highway-env:
   +-pi/4 rad). What remains for the scene to test is the road, the traffic and highway-env's
   own collision checks. One difference stays: highway-env's body points along
   ``psi_h = chi - beta_h``, our ellipse along ``chi`` minus our slip; the two differ by the
-  kinematic slip (0.14 rad on racetrack-v0's tightest, 17.5 m turn) less ours.
+  kinematic slip (0.14 rad on the racetrack's tightest, 17.5 m turn) less ours.
 * ``"curvature"``: their car, our planner. highway-env gets the period-mean steering whose
   kinematic path curvature equals our car's kinematic curvature at ``delta``:
   ``kappa = tan(delta) cos(beta) / L`` with ``tan(beta) = l_r tan(delta) / L`` (ours:
@@ -72,7 +72,7 @@ projected on the road: ``V_s = v_t / (1 - kappa y)``, ``V_y = v_n``, the curvili
 ds/dt and dy/dt.
 
 **Configuration** (:meth:`BridgeConfig.highway_config`; everything else, including the IDM
-traffic and the 300 s ``duration``, is racetrack-v0's default):
+traffic and the 300 s ``duration``, is the racetrack's default):
 
 * ``policy_frequency`` 20 Hz, our controllers' rate (racetrack's default is 5 Hz), with
   ``simulation_frequency`` 20 Hz (default 15 Hz; it must be a multiple of the policy rate).
@@ -101,6 +101,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ga_drive_env.checks import check_count, check_positive
+from ga_drive_env.highway.track import RACETRACK_ID
 from ga_drive_env.kernels.chs import wrap_angle
 from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO_VY, IO_Y, NO
 from ga_drive_env.state import IX_DELTA, IX_OMEGA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_VY, IX_Y, NX
@@ -129,7 +130,7 @@ PLANT_STEP = 0.01
 class BridgeConfig:
     """How a highway-env env is configured and driven by our policies."""
 
-    env_id: str = "racetrack-v0"
+    env_id: str = RACETRACK_ID
     """highway-env id whose road is a single lane loop from node ``"a"``."""
     policy_frequency: int = 20
     """Decisions per second [Hz]: our controllers' 20 Hz (racetrack's default is 5 Hz)."""
@@ -138,7 +139,7 @@ class BridgeConfig:
     v_ref: float = 10.0
     """Reference speed [m/s]: racetrack's speed limit, at which its ego starts."""
     duration: float | None = None
-    """Episode length [s]; None keeps the env's default (racetrack-v0: 300 s)."""
+    """Episode length [s]; None keeps the env's default (the racetrack's: 300 s)."""
     mapping: str = "emulate"
     """How our inputs drive highway-env's car: one of ``MAPPINGS`` (module docstring)."""
     ellipse: str = "circumscribed"

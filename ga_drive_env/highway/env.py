@@ -43,7 +43,7 @@ NO_GAPS = np.empty(0)
 
 
 class HighwayBridgeEnv(gym.Env):
-    """A highway-env scene (``racetrack-v0``) driven like ``GaDrive/UrbanLap-v0``.
+    """A highway-env scene (``racetrack-v1``) driven like ``GaDrive/UrbanLap-v0``.
 
     The env builds highway-env's env from a :class:`~ga_drive_env.highway.bridge.BridgeConfig`
     and translates both ways (module docstring of :mod:`ga_drive_env.highway.bridge`): our
@@ -73,7 +73,7 @@ class HighwayBridgeEnv(gym.Env):
     (highway-env's ``crashed``, its rectangles), ``off_road`` (CoG beyond the road edge,
     ``|y| > road_width / 2``) or ``loss_of_control`` (heading error > 90 deg or sideslip
     > 45 deg), the last two judged by :func:`ga_drive_env.kernels.step.status_of`.
-    Truncated on ``time_limit``: highway-env's ``duration`` (racetrack-v0: 300 s). There is
+    Truncated on ``time_limit``: highway-env's ``duration`` (the racetrack's: 300 s). There is
     no ``lap_complete``.
 
     ## Arguments

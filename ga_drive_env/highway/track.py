@@ -6,7 +6,7 @@ piece holding one lane per lane index. :func:`sample_lane_loop` walks such a loo
 one line of it densely with ``lane.position(longitudinal, lateral)``; :meth:`LaneLoop.fit`
 turns the samples into a :class:`~ga_drive_env.tracks.track.Track` (arc-length ``s``, eq:res_1 fit).
 
-**Joints.** highway-env's pieces do not meet exactly. On ``racetrack-v0``'s centre line
+**Joints.** highway-env's pieces do not meet exactly. On the racetrack's centre line
 (lane 0 moved half a lane to the left, the line between its two lanes) the arcs overrun the
 next piece by 1-4 degrees, so consecutive pieces overlap by up to 1.20 m along the road and
 are offset by up to 0.22 m across it, with heading kinks of up to 4 degrees; lane 1 even
@@ -19,12 +19,12 @@ joints it deviates from them by up to 15 cm, less than each joint's own mismatch
 
 **Length.** The reference length of a loop is the sum of its pieces' lengths along the
 sampled line plus, at each joint, the gap between one piece's end and the next one's start
-measured along the road (negative where they overlap): 361.01 m for racetrack-v0's centre
+measured along the road (negative where they overlap): 361.01 m for the racetrack's centre
 line, whose pieces alone sum to 364.15 m. The fit's length is within 0.01 % of it.
 
 **Orientation.** highway-env's world frame is x right, y up for its kinematics (headings
 are counter-clockwise from +x; a positive steering angle turns left), while its pygame view
-draws y downward. racetrack-v0 is driven clockwise in the world frame (it looks
+draws y downward. The racetrack is driven clockwise in the world frame (it looks
 counter-clockwise on highway-env's screen), so its Track winds once clockwise:
 ``theta_c`` falls by 2 pi per lap. That needs no mirroring: the Track, the model and the
 cost use ``theta_c`` only through wrapped differences, sines and cosines, and ``y`` stays
@@ -45,6 +45,12 @@ import numpy as np
 
 from ga_drive_env.tracks.track import Track
 
+RACETRACK_ID = "racetrack-v1"
+"""highway-env's racetrack, the bridge's default scene. ``racetrack-v1`` is ``racetrack-v0``'s
+road (the same lanes, so the same Track), duration and IDM traffic, with highway-env 1.12's
+search of neighbour vehicles across connected lane pieces (``neighbour_vehicles_connected_lanes``:
+the IDM car also sees a car just past a joint ahead); gymnasium calls ``racetrack-v0`` out of
+date and warns at every ``make``."""
 DEFAULT_DROP = 3.0
 """Samples within this distance of a joint are left out of the fit [m]."""
 DEFAULT_SPACING = 0.05
@@ -142,7 +148,7 @@ def sample_lane_loop(network, *, start: str = "a", lane_id: int = 0, lateral: fl
         start: first node.
         lane_id: lane index sampled on every piece.
         lateral: offset from that lane's centre, positive to the left of travel [m]; default
-            the centre of the road, ``(n_lanes - 1) * lane_width / 2`` (for racetrack-v0's
+            the centre of the road, ``(n_lanes - 1) * lane_width / 2`` (for the racetrack's
             lane 0: 2.5 m, the line between its two 5 m lanes).
         spacing: sample spacing along each piece [m].
         drop: samples within this distance of a piece's ends are not kept for the fit [m].
@@ -199,7 +205,7 @@ def fit_deviation(track: Track, loop: LaneLoop) -> dict[str, float]:
             "length_error": track.length / loop.length - 1.0}
 
 
-def road_network(env_id: str = "racetrack-v0"):
+def road_network(env_id: str = RACETRACK_ID):
     """The road network of a highway-env environment, built by one ``reset(seed=0)``."""
     import gymnasium as gym
     import highway_env  # noqa: F401  (registers the highway-env ids)
@@ -213,13 +219,13 @@ def road_network(env_id: str = "racetrack-v0"):
 
 
 @lru_cache(maxsize=4)
-def racetrack_loop(env_id: str = "racetrack-v0") -> LaneLoop:
+def racetrack_loop(env_id: str = RACETRACK_ID) -> LaneLoop:
     """The centre line between the lanes of ``env_id``'s loop, sampled from node ``"a"``."""
     return sample_lane_loop(road_network(env_id))
 
 
 @lru_cache(maxsize=4)
-def racetrack_track(env_id: str = "racetrack-v0") -> Track:
+def racetrack_track(env_id: str = RACETRACK_ID) -> Track:
     """Track of ``env_id``'s road: its centre line, road width (2 x 5 m) and bounds (+-4 m).
 
     Cached: the Track is immutable and the road does not depend on the env's seed.

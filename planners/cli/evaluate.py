@@ -5,7 +5,7 @@ Examples:
     ga-drive-evaluate --policy ga-mpc mppi pure-pursuit --scenario all --workers 2
     ga-drive-evaluate --scenario friction --mu 0.3 0.7 --video
     ga-drive-evaluate --policy ga-mpc ga-mpc:n_pop=100,n_gen=20 --scenario parked
-    ga-drive-evaluate --env highway:racetrack-v0 --policy ga-mpc mppi pure-pursuit --seeds 0 1
+    ga-drive-evaluate --env highway:racetrack-v1 --policy ga-mpc mppi pure-pursuit --seeds 0 1
     ga-drive-evaluate --scenario all --seeds 0 1 2 --backend ray    # local Ray, all cores
     ga-drive-evaluate --scenario all --backend ray --ray-address HEAD:6379   # a cluster
 
@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", default=URBAN,
                    help="urban (GaDrive/UrbanLap-v0, default) or highway:<highway-env id>, "
-                        "e.g. highway:racetrack-v0 (its road as our Track, its traffic)")
+                        "e.g. highway:racetrack-v1 (its road as our Track, its traffic)")
     p.add_argument("--mapping", choices=MAPPINGS, default=MAPPINGS[0],
                    help="highway: how our inputs drive highway-env's car (default: emulate)")
     p.add_argument("--ellipse", choices=ELLIPSE_FITS, default=ELLIPSE_FITS[0],
@@ -82,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", default="urban_lap", help="urban_lap or a CSV of x,y [m]")
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--time-limit", type=float,
-                   help="episode time limit [s] (default: the env's; racetrack-v0: 300 s)")
+                   help="episode time limit [s] (default: the env's; racetrack: 300 s)")
     p.add_argument("--workers", type=int,
                    help="pool: processes (default 1, capped at min(episodes, cores)); ray: "
                         "tasks at once (default: all cores of a local Ray, no limit on a "

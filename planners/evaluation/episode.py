@@ -216,15 +216,14 @@ def obstacle_names(env: gym.Env) -> tuple[str, ...]:
 def bridge_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
     """What an episode on a highway-env scene adds to its metrics.
 
-    The ``HIGHWAY_COLUMNS`` of :mod:`planners.evaluation.highway`, ``completed`` and
-    ``off_road`` by highway-env's rules.
-
-    ``completed``: the whole duration driven; ``off_road``: the CoG left the road;
+    The ``HIGHWAY_COLUMNS`` of :mod:`planners.evaluation.highway`. ``survived``: the whole
+    duration driven (the time limit reached; no lap ends a highway episode, so ``completed``
+    keeps its meaning, a lap driven, and is False); ``off_road``: the CoG left the road;
     ``highway_off_road_steps``: steps where highway-env's own ``on_road`` is False;
     ``highway_step_ms``: mean highway-env step time [ms]; ``laps``: laps driven [-].
     """
     steps = len(result.inputs)
-    return {"completed": result.termination == "time_limit",
+    return {"survived": result.termination == "time_limit",
             "off_road": result.termination == "off_road",
             "highway_off_road_steps": int(env.highway_off_road_steps),
             "highway_step_ms": env.step_seconds / steps * 1e3 if steps else math.nan,

@@ -3,16 +3,16 @@
 An episode is an :class:`~planners.evaluation.episode.EpisodeSpec` whose ``bridge`` names the
 scene: :func:`~planners.evaluation.episode.run_spec` builds its
 :class:`~ga_drive_env.highway.env.HighwayBridgeEnv`, runs the same loop and the same
-:func:`planners.evaluation.metrics.episode_metrics`, and adds four columns of its own
+:func:`planners.evaluation.metrics.episode_metrics`, and adds five columns of its own
 (``HIGHWAY_COLUMNS``, :func:`~planners.evaluation.episode.bridge_metrics`); a
 :class:`HighwayEvalConfig` is run by :func:`~planners.evaluation.episode.evaluate`, as an
-:class:`~planners.evaluation.episode.EvalConfig` is. An episode is *completed* when it runs
-highway-env's whole ``duration`` (300 s on racetrack-v0) without a collision or leaving the
-road. Collisions are highway-env's (rectangles, ``crashed``); clearances are our accurate
-gaps between the ellipses standing for the 5 m x 2 m cars (``BridgeConfig.ellipse``,
-circumscribed by default); the body accelerations in the
-metrics are our model's at the translated states (highway-env's kinematic car has none of
-its own to report).
+:class:`~planners.evaluation.episode.EvalConfig` is. An episode has *survived* when it drives
+highway-env's whole ``duration`` (300 s on the racetrack) without a collision or leaving the
+road: it ends on the time limit, as no lap ends it. Collisions are highway-env's
+(rectangles, ``crashed``); clearances are our accurate gaps between the ellipses standing
+for the 5 m x 2 m cars (``BridgeConfig.ellipse``, circumscribed by default); the body
+accelerations in the metrics are our model's at the translated states (highway-env's
+kinematic car has none of its own to report).
 """
 
 from __future__ import annotations
@@ -48,9 +48,10 @@ from planners.evaluation.episode import (
 from planners.evaluation.report import markdown_table
 from planners.extras import missing_extra
 
-HIGHWAY_COLUMNS = ("highway_off_road_steps", "highway_step_ms", "laps", "off_road")
+HIGHWAY_COLUMNS = ("highway_off_road_steps", "highway_step_ms", "laps", "off_road", "survived")
 """Columns added to the metrics: steps where highway-env's own ``on_road`` is False, mean
-highway-env step time [ms], laps driven [-], whether the CoG left the road."""
+highway-env step time [ms], laps driven [-], whether the CoG left the road, whether the whole
+duration was driven."""
 EPISODE_COLUMNS = (
     ("policy", "policy", "{}"), ("seed", "seed", "{}"), ("termination", "end", "{}"),
     ("duration_s", "t [s]", "{:.1f}"), ("progress_m", "progress [m]", "{:.0f}"),
@@ -66,7 +67,7 @@ EPISODE_COLUMNS = (
 
 
 def highway_env_id(env: str) -> str:
-    """``"highway:racetrack-v0"`` -> ``"racetrack-v0"``; ValueError for anything else."""
+    """``"highway:racetrack-v1"`` -> ``"racetrack-v1"``; ValueError for anything else."""
     if not env.startswith(ENV_PREFIX) or not env[len(ENV_PREFIX):]:
         raise ValueError(f"env must be 'urban' or '{ENV_PREFIX}<highway-env id>', got {env!r}")
     return env[len(ENV_PREFIX):]
@@ -114,7 +115,7 @@ def policy_summary(results: Sequence[EpisodeResult]) -> list[dict]:
         progress = np.array([m["progress_m"] for m in ms])
         rows.append({
             "policy": policy, "episodes": len(ms),
-            "completed": sum(m["completed"] for m in ms),
+            "survived": sum(m["survived"] for m in ms),
             "collisions": sum(m["collided"] for m in ms),
             "off_road": sum(m["off_road"] for m in ms),
             "highway_off_road": sum(m["highway_off_road_steps"] > 0 for m in ms),
@@ -131,7 +132,7 @@ def policy_summary(results: Sequence[EpisodeResult]) -> list[dict]:
 
 SUMMARY_COLUMNS = (
     ("policy", "policy", "{}"), ("episodes", "episodes", "{}"),
-    ("completed", "completed", "{}"), ("collisions", "collisions", "{}"),
+    ("survived", "survived", "{}"), ("collisions", "collisions", "{}"),
     ("off_road", "off road", "{}"), ("highway_off_road", "hw on_road False", "{}"),
     ("progress_m", "progress [m]", "{:.0f}"), ("progress_sd_m", "sd [m]", "{:.0f}"),
     ("laps", "laps", "{:.2f}"), ("min_clearance_m", "min clear [m]", "{:.2f}"),

@@ -46,7 +46,7 @@ def rows(path: Path) -> list[dict]:
     (["--mu", "0.7", "2.5"], "--mu: EnvConfig.mu must be"),
     (["--time-limit", "0"], "--time-limit must be > 0"),
     (["--seeds", "-1"], "--seeds must be integers in [0, "),
-    (["--env", "highway:racetrack-v0", "--seeds", "-1"], "--seeds must be integers in [0, "),
+    (["--env", "highway:racetrack-v1", "--seeds", "-1"], "--seeds must be integers in [0, "),
     (["--mu-profile", "900-950=0.3"], "--mu-profile: FrictionProfile: patch "),
     (["--policy", "ppo:/missing.zip"], "--policy: policy 'ppo:/missing.zip': policy model file"),
     (["--run-name", ".."], "--run-name must be a plain folder name"),

@@ -1,6 +1,6 @@
-"""highway-env bridge: racetrack-v0's road as our Track, and the state/obstacle/action adapter.
+"""highway-env bridge: racetrack-v1's road as our Track, and the state/obstacle/action adapter.
 
-Golden values come from racetrack-v0's construction (highway_env/envs/racetrack_env.py):
+Golden values come from the racetrack's construction (highway_env/envs/racetrack_env.py):
 lane 0 of ``a -> b`` runs from (42, 0) to (100, 0), lane 1 five metres to its left, so the
 centre line between them is y = 2.5 and our s = 0 sits 3 m into it, at (45, 2.5); ``b -> c``
 is an arc about (100, -20), lane 0 of radius 20 and the centre line of radius 22.5, turning
@@ -10,7 +10,9 @@ right (clockwise) from phase 90 deg.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import warnings
 from types import SimpleNamespace
 
 import gymnasium as gym
@@ -25,6 +27,7 @@ from ga_drive_env import ENV_ID  # noqa: E402
 from ga_drive_env.highway.bridge import BridgeConfig, ego_state, highway_vehicle  # noqa: E402
 from ga_drive_env.highway.env import HighwayBridgeEnv  # noqa: E402
 from ga_drive_env.highway.track import (  # noqa: E402
+    RACETRACK_ID,
     fit_deviation,
     loop_nodes,
     racetrack_loop,
@@ -73,6 +76,16 @@ def _piece_length(lane, lateral: float) -> float:
     if hasattr(lane, "radius"):
         return (lane.radius - lateral * lane.direction) * abs(lane.end_phase - lane.start_phase)
     return float(lane.length)
+
+
+@pytest.mark.filterwarnings("ignore:.*racetrack-v0 is out of date:DeprecationWarning")
+def test_the_default_racetrack_v1_has_v0s_road_and_warns_no_deprecation(track):
+    assert BridgeConfig().env_id == RACETRACK_ID == "racetrack-v1" == track.name
+    np.testing.assert_array_equal(racetrack_loop("racetrack-v0").reference,
+                                  racetrack_loop().reference)  # so v0's documented Track holds
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        HighwayBridgeEnv(BridgeConfig(duration=0.1), track=track).close()
 
 
 def test_track_reproduces_racetrack_centre_line(track):
@@ -316,7 +329,7 @@ def test_run_episode_drives_the_bridge_env(track):
     assert result.obstacle_names == ("IDMVehicle 0",)
     spec = result.spec
     assert (spec.scenario, spec.track, spec.v_ref, spec.time_limit) == (
-        "racetrack-v0", "highway:racetrack-v0", 10.0, 1.0)
+        "racetrack-v1", "highway:racetrack-v1", 10.0, 1.0)
     assert math.isnan(spec.mu)
     assert result.metrics["steps"] == 20
 
@@ -366,11 +379,14 @@ def test_time_limit_truncates(track):
 def test_evaluate_script_on_highway(tmp_path):
     from planners.cli.evaluate import main
 
-    assert main(["--env", "highway:racetrack-v0", "--policy", "pure-pursuit", "--seeds", "0",
+    assert main(["--env", "highway:racetrack-v1", "--policy", "pure-pursuit", "--seeds", "0",
                  "--time-limit", "1", "--out", str(tmp_path), "--run-name", "hw", "--quiet",
                  "--no-figures"]) == 0
     summary = (tmp_path / "hw" / "summary.md").read_text()
+    assert "| policy | episodes | survived | collisions | off road |" in summary
     assert "| pure-pursuit | 1 | 1 | 0 | 0 |" in summary
-    assert (tmp_path / "hw" / "metrics.json").is_file()
+    (row,) = json.loads((tmp_path / "hw" / "metrics.json").read_text())
+    # the whole second driven: survived; no lap ends a highway episode: not completed
+    assert (row["termination"], row["survived"], row["completed"]) == ("time_limit", True, False)
     with pytest.raises(SystemExit):
-        main(["--env", "highway:racetrack-v0", "--scenario", "lap"])
+        main(["--env", "highway:racetrack-v1", "--scenario", "lap"])
