@@ -25,7 +25,7 @@ from ga_drive_env.friction import FrictionPatch, FrictionProfile
 from ga_drive_env.highway.bridge import ENV_PREFIX, BridgeConfig
 from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.kernels.vehicle import with_friction
-from ga_drive_env.scenarios import get_scenario
+from ga_drive_env.scenarios import check_scenario_on_track, get_scenario
 from ga_drive_env.tracks.track import load_track
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
@@ -216,15 +216,14 @@ def obstacle_names(env: gym.Env) -> tuple[str, ...]:
 def bridge_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
     """What an episode on a highway-env scene adds to its metrics.
 
-    The ``HIGHWAY_COLUMNS`` of :mod:`planners.evaluation.highway`, ``completed`` and
-    ``off_road`` by highway-env's rules.
-
-    ``completed``: the whole duration driven; ``off_road``: the CoG left the road;
+    The ``HIGHWAY_COLUMNS`` of :mod:`planners.evaluation.highway`. ``survived``: the whole
+    duration driven (the time limit reached; no lap ends a highway episode, so ``completed``
+    keeps its meaning, a lap driven, and is False); ``off_road``: the CoG left the road;
     ``highway_off_road_steps``: steps where highway-env's own ``on_road`` is False;
     ``highway_step_ms``: mean highway-env step time [ms]; ``laps``: laps driven [-].
     """
     steps = len(result.inputs)
-    return {"completed": result.termination == "time_limit",
+    return {"survived": result.termination == "time_limit",
             "off_road": result.termination == "off_road",
             "highway_off_road_steps": int(env.highway_off_road_steps),
             "highway_step_ms": env.step_seconds / steps * 1e3 if steps else math.nan,
@@ -326,10 +325,16 @@ class EvalConfig:
                                                 and self.time_limit > 0):
             raise ConfigError(owner, "time_limit", f"must be > 0 s, got {self.time_limit:g}")
         try:
-            length = load_track(self.track).length
+            track = load_track(self.track)
         except ValueError as err:
             raise ConfigError.of(owner, "track", err) from None
-        self._check_env_values(owner, length)
+        for name in self.scenarios:
+            try:
+                check_scenario_on_track(get_scenario(name), track,
+                                        own_friction=self.friction_patches is not None)
+            except ValueError as err:
+                raise ConfigError.of(owner, "scenarios", err) from None
+        self._check_env_values(owner, track.length)
 
     def _check_env_values(self, owner: str, length: float) -> None:
         """Each episode's speed, friction and time limit as its env takes them, field by field."""

@@ -1,8 +1,10 @@
 """The env through its public API: checkers, seeding, info, every ending, options, pickling,
 rendering."""
 
+import dataclasses
 import math
 import pickle
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -10,9 +12,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from ga_drive_env import ENV_ID, EllipseObstacle
+from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.info import TERMINATION_REASONS, TRUNCATION_REASONS
 from ga_drive_env.kernels.step import RUNNING, STATUS_NAMES
+from ga_drive_env.render import human_window_problem
+from ga_drive_env.scenarios import any_track_scenarios
 from ga_drive_env.state import IX_PSI, IX_S, IX_VX, IX_VY, IX_Y
+from ga_drive_env.tracks.track import Track, is_urban_lap
 
 
 def make(**kw):
@@ -216,6 +222,68 @@ def test_csv_track_is_accepted(tmp_path):
     env.step(np.zeros(2))
 
 
+@pytest.mark.parametrize(("scenario", "layout"), [
+    ("parked", "1 obstacle"), ("traffic", "3 obstacle"), ("wet_patch", "2 friction patch")])
+def test_urban_lap_layouts_are_refused_on_another_track(wide_road_track, scenario, layout):
+    with pytest.raises(ValueError, match=rf"^EnvConfig\.scenario '{scenario}' places its "
+                       rf"{layout}.* laid out for the urban lap, not for the track 'wide_circle'"
+                       rf".*one of \['lap', 'friction'\].*got scenario='{scenario}'$"):
+        make(track=wide_road_track, scenario=scenario)
+
+
+def test_another_track_takes_scenarios_without_layout_or_with_the_callers(wide_road_track):
+    assert any_track_scenarios() == ("lap", "friction")
+    for scenario in any_track_scenarios():
+        make(track=wide_road_track, scenario=scenario).reset(seed=0)
+    own = (EllipseObstacle(name="mine", s=60.0, y=1.0, v_s=2.0),)
+    _, info = make(track=wide_road_track, scenario="traffic", obstacles=own).reset(seed=0)
+    np.testing.assert_allclose(info["obstacles"][:, :2], [[60.0, 1.0]])
+    make(track=wide_road_track, scenario="wet_patch", mu=FrictionProfile(base=0.7)).reset(seed=0)
+    # the urban lap under another name and road width is still the urban lap's centreline
+    renamed = dataclasses.replace(Track.urban_lap(), name="renamed", road_width=6.0)
+    assert is_urban_lap(renamed) and not is_urban_lap(wide_road_track)
+    _, info = make(track=renamed, scenario="traffic").reset(seed=0)
+    assert info["obstacles"].shape == (3, 7)
+
+
+def run_zero_actions(env, seed=0):
+    """(obs, reward, terminated, truncated, termination) of each step until the end."""
+    env.reset(seed=seed)
+    steps = []
+    while True:
+        obs, r, term, trunc, info = env.step(np.zeros(2))
+        steps.append((obs.tobytes(), r, term, trunc, info["termination"]))
+        if term or trunc:
+            return steps
+
+
+@pytest.mark.parametrize("options", [
+    {"time_limit": 0.15}, {"time_limit": 7.3}, {"time_limit": 12.345},
+    {"laps": 0.01},  # the default limit: twice the lap time at max(v_ref, 1 m/s) plus 30 s
+])
+def test_spec_max_episode_steps_is_the_step_the_time_limit_truncates(options):
+    env = make(v_ref=0.0, **options)  # standing still: only the time limit ends the episode
+    assert gym.spec(ENV_ID).max_episode_steps is None  # the registry has none: it depends
+    limit = env.spec.max_episode_steps
+    assert env.unwrapped.spec.max_episode_steps == limit == env.unwrapped.max_episode_steps
+    own = run_zero_actions(env)
+    assert len(own) == limit and own[-1][2:] == (False, True, "time_limit")
+    assert limit * env.unwrapped.dt == pytest.approx(env.unwrapped.time_limit, abs=0.05)
+    # a TimeLimit built from the spec truncates at the same step, with the env's info
+    remade = gym.make(env.spec)
+    assert isinstance(remade, gym.wrappers.TimeLimit) and remade.spec.max_episode_steps == limit
+    assert run_zero_actions(remade) == own
+
+
+def test_spec_max_episode_steps_with_a_v_ref_range_is_the_longest_episode():
+    drawn = make(v_ref_range=(6.0, 9.0))
+    assert drawn.spec.max_episode_steps == make(v_ref=6.0).spec.max_episode_steps
+    assert make(v_ref=9.0).spec.max_episode_steps < drawn.spec.max_episode_steps
+    for seed in range(3):
+        drawn.reset(seed=seed)
+        assert drawn.unwrapped.time_limit <= drawn.spec.max_episode_steps * drawn.unwrapped.dt
+
+
 def test_pickle_round_trip():
     env = make(scenario="traffic").unwrapped
     env.reset(seed=3)
@@ -248,17 +316,58 @@ def test_rgb_array_frame_is_drawn():
     assert ((centre[:, 2] - centre[:, 0]) > 60).any()
 
 
-def test_human_mode_works_headless_and_closes_its_window():
+def human_window_warnings(caught) -> list[str]:
+    return [str(w.message) for w in caught if issubclass(w.category, UserWarning)
+            and "render_mode='human' shows no window" in str(w.message)]
+
+
+def test_human_mode_without_a_display_warns_once_and_closes_its_window(monkeypatch):
     plt = pytest.importorskip("matplotlib.pyplot")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     before = set(plt.get_fignums())
     env = make(render_mode="human")
-    obs, _ = env.reset(seed=0)
-    obs, _, _, _, _ = env.step(np.zeros(2))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        obs, _ = env.reset(seed=0)
+        obs, _, _, _, _ = env.step(np.zeros(2))
+        assert env.render() is None  # human mode draws into its window and returns nothing
+        env.reset(seed=1)
+    (message,) = human_window_warnings(caught)  # once, not at every frame
+    assert "no DISPLAY or WAYLAND_DISPLAY is set" in message
+    assert "render_mode='rgb_array'" in message and "gymnasium.wrappers.RecordVideo" in message
     assert env.observation_space.contains(obs)
-    assert env.render() is None  # human mode draws into its window and returns nothing
     assert len(set(plt.get_fignums()) - before) == 1
     env.close()
     assert set(plt.get_fignums()) == before
+
+
+def test_human_mode_on_a_non_interactive_backend_warns_naming_it(monkeypatch):
+    plt = pytest.importorskip("matplotlib.pyplot")
+    plt.switch_backend("agg")
+    monkeypatch.setenv("DISPLAY", ":0")
+    env = make(render_mode="human")
+    with pytest.warns(UserWarning, match=r"matplotlib's backend is 'agg', which opens no window\. "
+                                         r"Use render_mode='rgb_array'") as caught:
+        env.reset(seed=0)
+    assert "DISPLAY" not in str(caught[0].message)
+    env.close()
+
+
+@pytest.mark.parametrize(("backend", "environ", "platform", "problem"), [
+    ("agg", {}, "linux", "backend is 'agg', which opens no window (no DISPLAY or WAYLAND"),
+    ("pdf", {"DISPLAY": ":0"}, "linux", "backend is 'pdf', which opens no window"),
+    ("TkAgg", {}, "linux", "no DISPLAY or WAYLAND_DISPLAY is set for matplotlib's 'TkAgg'"),
+    ("QtAgg", {"DISPLAY": ""}, "linux", "no DISPLAY or WAYLAND_DISPLAY is set"),
+    ("TkAgg", {"DISPLAY": ":0"}, "linux", None),
+    ("QtAgg", {"WAYLAND_DISPLAY": "wayland-0"}, "linux", None),
+    ("macosx", {}, "darwin", None),
+    ("TkAgg", {}, "win32", None),
+    ("module://matplotlib_inline.backend_inline", {}, "linux", None),  # a notebook's
+])
+def test_human_window_problem(backend, environ, platform, problem):
+    found = human_window_problem(backend, environ, platform)
+    assert found is None if problem is None else problem in found
 
 
 def test_plant_friction_is_not_the_planners():
