@@ -16,6 +16,7 @@ from gymnasium.envs.registration import register, registry
 if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "workqueue"
 
+from ga_drive_env._version import __version__
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.obstacles import EllipseObstacle
 from ga_drive_env.scenarios import SCENARIO_NAMES, ScenarioSpec, get_scenario
@@ -36,6 +37,7 @@ __all__ = [
     "ScenarioSpec",
     "Track",
     "VehicleParams",
+    "__version__",
     "default_vehicle",
     "get_scenario",
     "load_track",
