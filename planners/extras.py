@@ -10,6 +10,11 @@ import importlib.util
 from collections.abc import Sequence
 from typing import NamedTuple
 
+TORCH = "torch>=2.8,<2.14"
+"""The torch requirement of the ``rl`` extra in ``pyproject.toml`` (a test keeps them equal)."""
+TORCH_CPU_INDEX = "https://download.pytorch.org/whl/cpu"
+"""PyTorch's wheel index of CPU builds."""
+
 
 class Extra(NamedTuple):
     """One optional extra."""
@@ -22,12 +27,18 @@ class Extra(NamedTuple):
 
 EXTRAS = {
     "rl": Extra(("torch", "stable_baselines3"),
-                "pip install torch==2.13.0 && pip install -e '.[rl]'"),
-    "ray": Extra(("ray",), "pip install -e '.[ray]' (or pip install 'ray>=2.9')"),
-    "highway": Extra(("highway_env",), "pip install -e '.[highway]'"),
+                f"pip install '{TORCH}' --index-url {TORCH_CPU_INDEX} && "
+                "pip install 'ga-drive[rl]'"),
+    "ray": Extra(("ray",), "pip install 'ga-drive[ray]'"),
+    "highway": Extra(("highway_env",), "pip install 'ga-drive[highway]'"),
+    "nmpc": Extra(("casadi",), "pip install 'ga-drive[nmpc]'"),
+    "tracks": Extra(("gpxpy",), "pip install 'ga-drive[tracks]'"),
+    "video": Extra(("imageio", "PIL"), "pip install 'ga-drive[video]'"),
 }
-"""The extras whose absence the commands report before any work (torch first for ``rl``: the
-CPU build)."""
+"""The optional extras by name. ``pip install 'ga-drive[X]'`` also adds an extra to a checkout
+installed with ``pip install -e .``. For ``rl``, the CPU build of torch first (from PyTorch's
+CPU wheel index; a plain ``pip install torch`` is a CUDA build of several GB), in the range of
+the ``rl`` extra, so that installing the extra keeps it."""
 
 
 def missing_modules(names: Sequence[str]) -> list[str]:

@@ -27,6 +27,7 @@ from typing import Any
 from ga_drive_env.action import ACTION_MODES
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.observation import observation_space
+from planners.extras import requirement
 
 METADATA_ENTRY = "ga_drive.json"
 """Name of our metadata entry inside the zip."""
@@ -175,8 +176,7 @@ def load_policy(path: str | Path):
     try:
         import torch
     except ImportError as err:
-        raise ImportError("RL policies need the 'rl' extra: pip install torch==2.13.0 && "
-                          "pip install -e '.[rl]'") from err
+        raise ImportError(requirement("rl", "an RL policy", ["torch"])) from err
     path = Path(path)
     raw, weights = _read_entries(path)
     meta = parse_metadata(raw, path)
