@@ -164,6 +164,9 @@ POLICIES: dict[str, PolicyEntry] = {
     "ppo": PolicyEntry(_shipped_ppo, None),
 }
 
+POLICY_EXTRAS = {"nmpc": "nmpc", **dict.fromkeys(RL_ALGORITHMS, "rl")}
+"""The optional extra (:data:`planners.extras.EXTRAS`) a policy needs, by its name."""
+
 
 @dataclass(frozen=True)
 class PolicySpec:
@@ -388,16 +391,17 @@ def validate_policy_name(name: str) -> PolicySpec:
 def check_buildable(name: str) -> None:
     """ValueError unless the policy ``name`` can be built here, beyond its string and options.
 
-    SB3 policies (``ppo``, ``ppo:PATH``, ``sac:PATH``) need the ``rl`` extra and a readable
-    model file of their algorithm; the others need nothing more than
-    :func:`validate_policy_name` checks.
+    A policy of :data:`POLICY_EXTRAS` needs its extra; SB3 policies (``ppo``, ``ppo:PATH``,
+    ``sac:PATH``) also a readable model file of their algorithm; the others need nothing more
+    than :func:`validate_policy_name` checks.
     """
     spec = parse_policy_spec(name)
-    if spec.name not in RL_ALGORITHMS:
-        return
-    missing = missing_extra("rl", f"policy {name!r}")
+    extra = POLICY_EXTRAS.get(spec.name)
+    missing = missing_extra(extra, f"policy {name!r}") if extra else None
     if missing:
         raise ValueError(missing)
+    if spec.name not in RL_ALGORITHMS:
+        return
     from planners.rl.model_file import read_metadata
     from planners.rl.policy import shipped_model_path
 

@@ -9,6 +9,11 @@ Table fixtures: hand-built kernel track tables (``TrackTable``) with exact geome
 straight and a circle, for kernel and policy tests that need no spline; ``TableTrack`` wraps
 one in the part of ``Track`` a policy uses, and ``step_info`` builds the ``info`` a policy
 reads.
+
+Optional extras: a test that needs one (``rl``, ``nmpc``, ``ray``, ``tracks``, ``video``,
+``highway``) is marked ``@needs_extra("rl")``, or a module that imports one calls
+``skip_without("rl")`` before that import; without the extra it skips with the reason of
+:func:`planners.extras.missing_extra`, which names the extra and its install command.
 """
 
 from __future__ import annotations
@@ -21,6 +26,23 @@ import pytest
 
 from ga_drive_env.kernels.chs import TrackTable
 from ga_drive_env.tracks.track import URBAN_LAP_SURVEY_CSV, Track
+from planners.extras import missing_extra
+
+# --- optional extras -----------------------------------------------------------------------
+
+
+def needs_extra(extra: str) -> pytest.MarkDecorator:
+    """Mark: skip the test (or ``pytest.param``) unless the modules of ``extra`` import."""
+    reason = missing_extra(extra, "this test")
+    return pytest.mark.skipif(reason is not None, reason=reason or "")
+
+
+def skip_without(extra: str) -> None:
+    """Skip the calling test, or at import the calling module, unless ``extra``'s modules import."""
+    reason = missing_extra(extra, "this test")
+    if reason is not None:
+        pytest.skip(reason, allow_module_level=True)
+
 
 # --- tracks --------------------------------------------------------------------------------
 

@@ -7,6 +7,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import needs_extra
 from gymnasium.utils.env_checker import check_env
 
 from ga_drive_env import ENV_ID, EllipseObstacle
@@ -24,9 +25,11 @@ def test_gymnasium_checker_passes():
     check_env(env.unwrapped, skip_render_check=True)
 
 
+@needs_extra("rl")
 def test_sb3_checker_passes():
-    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-    sb3_checker.check_env(make(scenario="parked").unwrapped, warn=True)
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    sb3_check_env(make(scenario="parked").unwrapped, warn=True)
 
 
 def test_registered_with_module_prefix_too():

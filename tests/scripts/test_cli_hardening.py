@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import needs_extra
 
 from planners.cli import evaluate as cli
 from planners.evaluation import episode
@@ -48,7 +49,8 @@ def rows(path: Path) -> list[dict]:
     (["--seeds", "-1"], "--seeds must be integers in [0, "),
     (["--env", "highway:racetrack-v0", "--seeds", "-1"], "--seeds must be integers in [0, "),
     (["--mu-profile", "900-950=0.3"], "--mu-profile: FrictionProfile: patch "),
-    (["--policy", "ppo:/missing.zip"], "--policy: policy 'ppo:/missing.zip': policy model file"),
+    pytest.param(["--policy", "ppo:/missing.zip"],
+                 "--policy: policy 'ppo:/missing.zip': policy model file", marks=needs_extra("rl")),
     (["--run-name", ".."], "--run-name must be a plain folder name"),
     (["--run-name", "a/b"], "--run-name must be a plain folder name"),
     (["--workers", "0"], "--workers must be >= 1"),
@@ -81,13 +83,16 @@ def test_every_field_a_config_checks_has_its_option():
     assert set(cli.FLAGS.values()) <= options
 
 
-def test_a_missing_extra_is_one_line_naming_the_install_command(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # as if not installed
+@pytest.mark.parametrize("policy, module, extra", [("ppo", "stable_baselines3", "rl"),
+                                                   ("nmpc", "casadi", "nmpc")])
+def test_a_missing_extra_is_one_line_naming_the_install_command(policy, module, extra, tmp_path,
+                                                                capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, module, None)  # as if not installed
     with pytest.raises(SystemExit) as exc:
-        cli.main(["--policy", "ppo", "--out", str(tmp_path / "out")])
+        cli.main(["--policy", policy, "--out", str(tmp_path / "out")])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "needs the 'rl' extra" in err and "pip install" in err and "Traceback" not in err
+    assert f"needs the '{extra}' extra" in err and "pip install" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
 
 
@@ -95,12 +100,14 @@ def test_train_without_torch_is_one_line_naming_the_install_command(tmp_path, ca
                                                                     monkeypatch):
     from planners.cli import train as train_cli
 
-    monkeypatch.setitem(sys.modules, "torch", None)
+    monkeypatch.setitem(sys.modules, "torch", None)  # as if not installed, with or without SB3
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
     with pytest.raises(SystemExit) as exc:
         train_cli.main(["--timesteps", "10", "--out", str(tmp_path / "t")])
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("ga-drive-train needs the 'rl' extra (torch missing): pip install")
+    assert err.startswith("ga-drive-train needs the 'rl' extra (torch, stable_baselines3 missing): "
+                          "pip install")
     assert len(err.splitlines()) == 1 and not (tmp_path / "t").exists()
 
 

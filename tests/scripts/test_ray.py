@@ -17,9 +17,12 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import skip_without
 
 os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-ray = pytest.importorskip("ray")
+skip_without("ray")
+
+import ray  # noqa: E402
 
 from planners.cli import evaluate as cli  # noqa: E402
 from planners.evaluation.episode import EpisodeSpec, run_spec  # noqa: E402

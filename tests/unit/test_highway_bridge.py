@@ -16,8 +16,9 @@ from types import SimpleNamespace
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import skip_without
 
-pytest.importorskip("highway_env")
+skip_without("highway")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 

@@ -8,8 +8,9 @@ import zipfile
 
 import numpy as np
 import pytest
+from conftest import skip_without
 
-pytest.importorskip("stable_baselines3")
+skip_without("rl")
 
 from planners.rl.model_file import (  # noqa: E402
     METADATA_ENTRY,

@@ -6,8 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import skip_without
 
-ca = pytest.importorskip("casadi")
+skip_without("nmpc")
+
+import casadi as ca  # noqa: E402
 
 from ga_drive_env.cost import CostWeights  # noqa: E402
 from ga_drive_env.kernels.cost import (  # noqa: E402

@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import skip_without
 
 from ga_drive_env import ENV_ID
 from ga_drive_env.action import MODE_ABSOLUTE, input_rates
@@ -11,6 +12,7 @@ from planners.context import PolicyContext
 from planners.guard import ActionGuard, guard_action, hold_action
 from planners.registry import (
     POLICIES,
+    POLICY_EXTRAS,
     PolicySpec,
     make_policy,
     parse_policy_spec,
@@ -180,8 +182,9 @@ def test_action_guard_counts_its_interventions(ctx, env):
 
 
 def _buildable(name):
-    if POLICIES[name].config_class is None:
-        pytest.importorskip("stable_baselines3")
+    if name in POLICY_EXTRAS:
+        skip_without(POLICY_EXTRAS[name])
+    if name == "ppo":
         from planners.rl.policy import shipped_model_path
 
         if not shipped_model_path().exists():

@@ -3,8 +3,9 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import skip_without
 
-pytest.importorskip("stable_baselines3")
+skip_without("rl")
 
 from ga_drive_env import ENV_ID  # noqa: E402
 from planners import PolicyContext, make_policy  # noqa: E402

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import needs_extra
 
 from ga_drive_env.tracks import formats
 from ga_drive_env.tracks.formats import local_tangent_plane, read_centreline
@@ -151,15 +152,15 @@ def write_gpx_ring(path, radius=50.0):
     return path
 
 
+@needs_extra("tracks")
 def test_gpx_track_is_read_and_fitted(tmp_path):
-    pytest.importorskip("gpxpy")
     track = load_track(write_gpx_ring(tmp_path / "ride.gpx"))
     assert track.name == "ride"
     assert track.length == pytest.approx(2 * np.pi * 50.0, rel=1e-4)
 
 
+@needs_extra("tracks")
 def test_broken_gpx_names_the_file(tmp_path):
-    pytest.importorskip("gpxpy")
     path = tmp_path / "bad.gpx"
     path.write_text("<gpx><trk><trkseg><trkpt lat=", encoding="utf-8")
     with pytest.raises(ValueError, match="bad.gpx: not a readable GPX"):
@@ -170,8 +171,8 @@ def test_broken_gpx_names_the_file(tmp_path):
         Track.from_file(empty)
 
 
+@needs_extra("tracks")
 def test_from_csv_reads_csv_only_and_from_file_dispatches_by_suffix(tmp_path):
-    pytest.importorskip("gpxpy")
     gpx = write_gpx_ring(tmp_path / "ride.gpx")
     with pytest.raises(ValueError, match="ride.gpx: line 2: non-numeric"):
         Track.from_csv(gpx)  # read as CSV, never as GPX
