@@ -33,7 +33,7 @@ EXTRAS = {
     "highway": Extra(("highway_env",), "pip install 'ga-drive[highway]'"),
     "nmpc": Extra(("casadi",), "pip install 'ga-drive[nmpc]'"),
     "tracks": Extra(("gpxpy",), "pip install 'ga-drive[tracks]'"),
-    "video": Extra(("imageio", "PIL"), "pip install 'ga-drive[video]'"),
+    "video": Extra(("imageio", "PIL", "moviepy"), "pip install 'ga-drive[video]'"),
 }
 """The optional extras by name. ``pip install 'ga-drive[X]'`` also adds an extra to a checkout
 installed with ``pip install -e .``. For ``rl``, the CPU build of torch first (from PyTorch's

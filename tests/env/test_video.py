@@ -2,14 +2,13 @@
 
 import gymnasium as gym
 import numpy as np
-import pytest
+from conftest import skip_without
 
 from ga_drive_env import ENV_ID
 
 
 def test_record_video_writes_an_mp4_of_the_episode(tmp_path):
-    pytest.importorskip("moviepy", reason="RecordVideo needs moviepy, in the 'video' extra: "
-                                          "pip install -e '.[video]'")
+    skip_without("video")
     from moviepy.video.io.VideoFileClip import VideoFileClip
 
     folder = tmp_path / "videos"

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import skip_without
 
-pytest.importorskip("stable_baselines3")
+skip_without("rl")
 
 from planners.cli import train as train_cli  # noqa: E402
 from planners.rl.model_file import load_policy, read_metadata  # noqa: E402
