@@ -42,6 +42,7 @@ from planners.evaluation.report import (
     merge_rows,
     metric_rows,
     read_metrics,
+    success_table,
     write_metric_rows,
     write_summary,
 )
@@ -84,14 +85,16 @@ def results_markdown(metrics: Sequence[dict], produced_by: str, figures: dict[st
     return "\n\n".join(parts) + "\n"
 
 
-def readme_block(metrics: Sequence[dict], figure: str, produced_by: str) -> str:
-    """The README's results block: one traffic figure and the comparison table of ``metrics``."""
+def readme_block(metrics: Sequence[dict], produced_by: str) -> str:
+    """The README's results block: the clean laps of each policy per scenario (one screen)."""
     return "\n\n".join([
         README_START,
-        f"![GA-MPC in the traffic scenario]({figure})",
-        f"Results of {produced_by} (details, figures and discussion in "
-        "[docs/results.md](docs/results.md)):",
-        comparison_table(metrics),
+        "Clean laps (completed, no contact, never beyond the 1.75 m bound) among each "
+        "scenario's episodes at the paper's speeds and frictions, three seeds each; the "
+        "paper's outcomes, every episode, the figures and the discussion are in "
+        "[docs/results.md](docs/results.md).",
+        success_table(metrics),
+        f"Made by {produced_by}.",
         README_END,
     ])
 
@@ -204,8 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
              if highway.exists() else [])
     write_results_doc(args.docs / "results.md",
                       results_markdown(metrics, produced_by(run), figures, discussion, extra))
-    block = readme_block(metrics, "docs/" + f"{base}/top_traffic_ga-mpc_v8_mu0.7_seed0.png",
-                         produced_by(run, machine=False))
+    block = readme_block(metrics, produced_by(run, machine=False))
     args.readme.write_text(replace_readme_block(args.readme.read_text(), block))
     print(f"wrote {args.docs / 'results.md'} and the README's results block")
     return 0

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import re
+import statistics
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -212,4 +213,33 @@ def comparison_table(metrics: Sequence[dict]) -> str:
             cells.append("<br>".join(outcome_text(m) for m in runs) if runs else "-")
         lines.append(md_row([scenario, f"{v_ref:g}", f"{mu:g}", paper_outcome(scenario, mu),
                              *cells]))
+    return "\n".join(lines)
+
+
+def clean_lap(m: dict) -> bool:
+    """Whether an episode completed its lap without contact and never beyond the 1.75 m bound."""
+    return bool(m["completed"]) and not m["collided"] and m["time_beyond_bound_s"] == 0
+
+
+def success_table(metrics: Sequence[dict]) -> str:
+    """Markdown: one row per policy, its clean laps per scenario and its median cost.
+
+    A cell is ``k/n``: ``k`` of the policy's ``n`` episodes of the scenario are clean laps
+    (:func:`clean_lap`); the last column is the median closed-loop cost of all its episodes.
+
+    Args:
+        metrics: the episodes' metric rows (:attr:`EpisodeResult.metrics`).
+    """
+    policies = list(dict.fromkeys(m["policy"] for m in metrics))
+    scenarios = list(dict.fromkeys(m["scenario"] for m in metrics))
+    lines = [md_row(["policy", *scenarios, "median cost"]),
+             "|---|" + "---|" * (len(scenarios) + 1)]
+    for policy in policies:
+        own = [m for m in metrics if m["policy"] == policy]
+        cells = []
+        for scenario in scenarios:
+            runs = [m for m in own if m["scenario"] == scenario]
+            cells.append(f"{sum(map(clean_lap, runs))}/{len(runs)}" if runs else "-")
+        cost = statistics.median(m["closed_loop_cost"] for m in own)
+        lines.append(md_row([policy, *cells, f"{cost:.1f}"]))
     return "\n".join(lines)

@@ -11,11 +11,13 @@ from planners.evaluation.metrics import METRIC_COLUMNS, METRICS, Metric
 from planners.evaluation.report import (
     SUMMARY_COLUMNS,
     MetricsAppender,
+    clean_lap,
     markdown_table,
     md_row,
     merge_rows,
     paper_outcome,
     read_metrics,
+    success_table,
     summary_columns,
     write_metrics,
 )
@@ -117,3 +119,26 @@ def test_merge_rows_replaces_the_same_episode_and_appends_new_ones():
     assert [(r["policy"], r["seed"], r["closed_loop_cost"]) for r in merged] == [
         ("ga-mpc", 0, 1.0), ("nmpc", 0, 4.0), ("ga-mpc", 1, 3.0), ("nmpc", 1, 5.0),
         ("nmpc", 0, 6.0)]
+
+
+def _episode(policy, scenario, completed=True, collided=False, beyond=0.0, cost=1.0):
+    return {"policy": policy, "scenario": scenario, "completed": completed,
+            "collided": collided, "time_beyond_bound_s": beyond, "closed_loop_cost": cost}
+
+
+def test_a_clean_lap_is_completed_without_contact_and_within_the_bound():
+    assert clean_lap(_episode("p", "lap"))
+    assert not clean_lap(_episode("p", "lap", completed=False))
+    assert not clean_lap(_episode("p", "lap", collided=True))
+    assert not clean_lap(_episode("p", "lap", beyond=0.05))
+
+
+def test_success_table_counts_clean_laps_per_scenario_and_the_median_cost():
+    metrics = [_episode("a", "lap", cost=1.0), _episode("a", "lap", beyond=0.5, cost=9.0),
+               _episode("a", "parked", collided=True, cost=4.0),
+               _episode("b", "parked", cost=2.0)]
+    lines = success_table(metrics).splitlines()
+    assert lines[0] == "| policy | lap | parked | median cost |"
+    # a: 1 of 2 laps clean, 0 of 1 parked; median of 1, 9, 4 is 4. b: no lap episode
+    assert lines[2] == "| a | 1/2 | 0/1 | 4.0 |"
+    assert lines[3] == "| b | - | 1/1 | 2.0 |"
