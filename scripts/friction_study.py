@@ -36,7 +36,7 @@ from ga_drive_env.tracks.track import Track
 from planners.estimation import settling_time
 from planners.evaluation.episode import EpisodeResult, EvalConfig, evaluate
 from planners.evaluation.plots import signals_vs_s
-from planners.evaluation.provenance import command_line, machine_line
+from planners.evaluation.provenance import command_line, machine_line, provenance
 from planners.evaluation.report import md_row
 from planners.registry import validate_policy_name
 
@@ -349,7 +349,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = FrictionStudyConfig(planners=tuple(args.planners), mus=tuple(args.mus),
                                      seeds=tuple(args.seeds), time_limit=args.time_limit,
                                      workers=args.workers,
-                                     extra={"command": command, "machine": machine_line()})
+                                     extra={"command": command, "machine": machine_line(),
+                                            "provenance": provenance()})
         config.sweeps()  # each EvalConfig checks what an episode would reject
     except (TypeError, ValueError) as err:
         parser.error(str(err))

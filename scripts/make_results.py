@@ -34,7 +34,7 @@ from ga_drive_env.tracks.track import Track
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
-from planners.evaluation.provenance import command_line, machine_line
+from planners.evaluation.provenance import command_line, machine_line, provenance
 from planners.evaluation.report import (
     comparison_table,
     markdown_table,
@@ -167,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as err:
             p.error(str(err))
         command = {"command": command_line("scripts.make_results", argv),
-                   "machine": machine_line()}
+                   "machine": machine_line(), "provenance": provenance()}
         try:
             metrics = run_and_plot(args, config)
         except KeyboardInterrupt:  # outside the sweep (Ray start-up, figures)

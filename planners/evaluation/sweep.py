@@ -37,6 +37,7 @@ from planners.evaluation.highway import (
 from planners.evaluation.jobs import DEFAULT_THREADS, JobResults
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS, numba_cache_is_cold, worker_count
+from planners.evaluation.provenance import provenance
 from planners.evaluation.report import (
     MetricsAppender,
     markdown_table,
@@ -279,7 +280,7 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
     workers = options.sweep_workers(n_jobs)
     changes = {"workers": workers}
     if isinstance(config, EvalConfig):
-        changes["extra"] = {**options.metadata(), **config.extra}
+        changes["extra"] = {**options.metadata(), "provenance": provenance(), **config.extra}
     config = dataclasses.replace(config, **changes)
     if options.backend == "ray":
         log("connecting to Ray..." if options.cluster else "starting Ray...")

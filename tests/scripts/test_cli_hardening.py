@@ -142,7 +142,9 @@ def test_workers_are_capped_at_the_episodes_and_the_output_says_so(tmp_path, cap
     assert "running 1 episode in this process (--workers 1000 capped at min(episodes, cores) " \
            "= 1), 1 numba thread each" in err
     config = json.loads((tmp_path / "w" / "config.json").read_text())
+    provenance = config["extra"].pop("provenance")
     assert config["extra"] == {"backend": "pool", "threads": 1}
+    assert {"cpu", "isa_level", "numba_target", "packages"} <= set(provenance)
 
 
 # --- failures and Ctrl-C -------------------------------------------------------------------------
