@@ -4,6 +4,8 @@ Importing this package registers ``GaDrive/UrbanLap-v0`` (single and batched ent
 and, unless ``NUMBA_THREADING_LAYER`` is set, selects numba's ``workqueue`` threading layer:
 the default OpenMP layer busy-waits, and on a machine whose cores are shared with other jobs
 its parallel kernels slow down by 10x or more (docs/tuning.md); workqueue threads sleep.
+Unless ``NUMBA_CACHE_DIR`` is set, it also points numba's on-disk cache at a folder keyed by
+the package sources (:mod:`ga_drive_env.numba_cache`: numba alone would load stale kernels).
 """
 
 from __future__ import annotations
@@ -13,8 +15,12 @@ import os
 import numba
 from gymnasium.envs.registration import register, registry
 
+from ga_drive_env.numba_cache import default_cache_dir
+
 if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "workqueue"
+if "NUMBA_CACHE_DIR" not in os.environ:  # before any kernel is defined (it looks up its cache)
+    numba.config.CACHE_DIR = str(default_cache_dir())
 
 from ga_drive_env.config import EnvConfig
 from ga_drive_env.obstacles import EllipseObstacle

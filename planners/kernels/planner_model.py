@@ -109,13 +109,21 @@ class TyreTable(NamedTuple):
     force: np.ndarray
 
 
+def _libm(function, values: np.ndarray) -> np.ndarray:
+    """``function`` (a scalar ``math`` function) of each of ``values``."""
+    return np.fromiter(map(function, values.tolist()), dtype=np.float64, count=values.size)
+
+
 def tyre_table(b: float, c: float, e: float, n: int = TYRE_TABLE_SIZE) -> TyreTable:
     """Tabulate eq:GA_model3 for the shape factors B, C, E (independent of mu and F_z)."""
     z = np.linspace(-1.0, 1.0, n)
     inner = np.abs(z) < 1.0
     ba = np.where(inner, z / np.where(inner, 1.0 - np.abs(z), 1.0), 0.0)
-    phi = ba + e * (np.arctan(ba) - ba)
-    force = -np.sin(c * np.arctan(phi))
+    # libm's atan and sin (as in the env's tyre, ga_drive_env.kernels.tire), not numpy's: on an
+    # AVX-512 CPU np.arctan takes numpy's own vector code, whose last bits differ from libm's,
+    # and this table feeds every prediction (docs/reproducibility.md)
+    phi = ba + e * (_libm(math.atan, ba) - ba)
+    force = -_libm(math.sin, c * _libm(math.atan, phi))
     # z = +-1 is alpha = +-inf: phi -> +-inf for E < 1 and the force saturates
     force[~inner] = -np.sign(z[~inner]) * math.sin(c * math.pi / 2.0)
     return TyreTable(2.0 / (n - 1), force)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -172,6 +173,10 @@ def load_policy(path: str | Path):
             metadata or tensors do not describe a policy we can rebuild.
         ImportError: with the install command, without the ``rl`` extra.
     """
+    # MKL's reproducible mode: the MLP's sums in one order on every x86-64 CPU (by default MKL
+    # picks its kernels by CPU and the actions differ in the last bits). MKL reads it at its
+    # first call, so it holds unless this process used MKL before (docs/reproducibility.md).
+    os.environ.setdefault("MKL_CBWR", "COMPATIBLE")
     try:
         import torch
     except ImportError as err:
