@@ -110,4 +110,4 @@ def machine_line() -> str:
 
 def command_line(module: str, argv: Sequence[str] | None) -> str:
     """``python -m module`` and its arguments (``argv``, or this process's when None)."""
-    return f"python -m {module} " + shlex.join(sys.argv[1:] if argv is None else list(argv))
+    return f"python -m {module} {shlex.join(sys.argv[1:] if argv is None else argv)}".rstrip()
