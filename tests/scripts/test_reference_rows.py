@@ -3,8 +3,14 @@
 A difference here means that a change moved the numbers (then rewrite the file with
 ``python -m scripts.make_reference`` and say so), or that this machine or its libraries take
 other code paths than the ones that made the file (compare its ``.json`` with
-``planners.evaluation.provenance.provenance()``).
+``planners.evaluation.provenance.provenance()``). The episodes run in a process of their own,
+as the command does: MKL's reproducible mode, which the PPO policy sets, holds only in a
+process that has not used MKL before (another test's training has).
 """
+
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -15,10 +21,10 @@ from scripts.make_reference import (
     REFERENCE_EPISODES,
     TIMING_METRICS,
     read_reference,
-    reference_row,
 )
 
 REFERENCE_ROWS = read_reference(DEFAULT_OUT)
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_file_holds_one_row_per_episode_and_every_metric_but_timing():
@@ -30,10 +36,13 @@ def test_the_file_holds_one_row_per_episode_and_every_metric_but_timing():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(len(REFERENCE_EPISODES)),
-                         ids=[f"{s.policy}-{s.scenario}-seed{s.seed}" for s in REFERENCE_EPISODES])
-def test_a_reference_episode_repeats_its_row_exactly(index):
-    row = reference_row(REFERENCE_EPISODES[index])
-    expected = REFERENCE_ROWS[index]
-    differing = {k: (expected[k], row[k]) for k in REFERENCE_COLUMNS if row[k] != expected[k]}
-    assert not differing, f"(file, now) of the metrics that moved: {differing}"
+def test_the_reference_episodes_repeat_their_rows_exactly(tmp_path):
+    out = tmp_path / "rows.csv"
+    subprocess.run([sys.executable, "-m", "scripts.make_reference", "--out", str(out)],
+                   cwd=ROOT, check=True, capture_output=True)
+    moved = {}
+    for expected, row in zip(REFERENCE_ROWS, read_reference(out), strict=True):
+        cells = {k: (expected[k], row[k]) for k in REFERENCE_COLUMNS if row[k] != expected[k]}
+        if cells:
+            moved[f"{row['policy']} {row['scenario']} seed {row['seed']}"] = cells
+    assert not moved, f"(file, now) of the metrics that moved: {moved}"
