@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from planners.evaluation.episode import EpisodeSpec, run_spec
-from planners.evaluation.metrics import METRIC_COLUMNS
+from planners.evaluation.metrics import METRIC_COLUMNS, TIMING_COLUMNS
 from planners.evaluation.provenance import command_line, provenance
 
 REFERENCE_SECONDS = 10.0
@@ -35,10 +35,7 @@ REFERENCE_EPISODES = (
                 time_limit=REFERENCE_SECONDS),
 )
 """The sampled episodes (their configuration columns name them in the file)."""
-TIMING_METRICS = ("plan_time_mean_ms", "plan_time_p95_ms", "plan_time_max_ms",
-                  "real_time_factor")
-"""Metrics of wall-clock time, which no machine repeats (left out of the file)."""
-REFERENCE_COLUMNS = tuple(c for c in METRIC_COLUMNS if c not in TIMING_METRICS)
+REFERENCE_COLUMNS = tuple(c for c in METRIC_COLUMNS if c not in TIMING_COLUMNS)
 """The file's columns, in metrics.csv's order."""
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "tests" / "data" / "reference_rows.csv"
 """Where the rows go (the provenance beside it, as ``.json``)."""

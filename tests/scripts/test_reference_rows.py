@@ -13,13 +13,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import needs_extra
 
-from planners.evaluation.metrics import METRIC_COLUMNS
+from planners.evaluation.metrics import METRIC_COLUMNS, TIMING_COLUMNS
 from scripts.make_reference import (
     DEFAULT_OUT,
     REFERENCE_COLUMNS,
     REFERENCE_EPISODES,
-    TIMING_METRICS,
     read_reference,
 )
 
@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_file_holds_one_row_per_episode_and_every_metric_but_timing():
-    assert set(TIMING_METRICS) < set(METRIC_COLUMNS)
+    assert set(TIMING_COLUMNS) < set(METRIC_COLUMNS)
     assert [tuple(row) for row in REFERENCE_ROWS] == [REFERENCE_COLUMNS] * len(REFERENCE_EPISODES)
     for row, spec in zip(REFERENCE_ROWS, REFERENCE_EPISODES, strict=True):
         assert (row["policy"], row["scenario"], row["seed"]) == (spec.policy, spec.scenario,
@@ -36,6 +36,7 @@ def test_the_file_holds_one_row_per_episode_and_every_metric_but_timing():
 
 
 @pytest.mark.slow
+@needs_extra("rl")  # one of the episodes is the shipped PPO's
 def test_the_reference_episodes_repeat_their_rows_exactly(tmp_path):
     out = tmp_path / "rows.csv"
     subprocess.run([sys.executable, "-m", "scripts.make_reference", "--out", str(out)],
