@@ -45,7 +45,7 @@ from planners.evaluation.episode import (
     check_seeds,
     check_workers,
 )
-from planners.evaluation.report import markdown_table
+from planners.evaluation.report import markdown_table, portable
 from planners.extras import missing_extra
 
 HIGHWAY_COLUMNS = ("highway_off_road_steps", "highway_step_ms", "laps", "off_road", "survived")
@@ -233,8 +233,8 @@ def write_top_views(results: Sequence[EpisodeResult], config: BridgeConfig, out_
         first = next(r for r in results if r.spec.policy == policy)
         fig = highway_top_view(first, track, body_ellipse(HIGHWAY_LENGTH, HIGHWAY_WIDTH,
                                                           config.ellipse))
-        name = f"top_{first.spec.scenario}_{policy}_seed{first.spec.seed}.png"
-        png = out_dir / name.replace(":", "-").replace("/", "-")
+        name = portable(f"top_{first.spec.scenario}_{policy}_seed{first.spec.seed}")
+        png = out_dir / f"{name}.png"
         fig.savefig(png, bbox_inches="tight")
         written.append(png)
     return written
