@@ -466,3 +466,23 @@ def nearest_in_window(curve, xy, centre, half, best, d2):
                 b = j
         best[k] = b
         d2[k] = bd
+
+
+@njit(cache=True)
+def spline_heading_curvature(derivatives, theta, kappa):
+    """Heading theta_c = atan2(Y'_s, X'_s) [rad] and curvature theta'_cs [1/m] (eq:CHS_2).
+
+    Args:
+        derivatives: (n, 6) rows of :func:`evaluate_chs` (X, Y and their first and second
+            s-derivatives).
+        theta: (n,) out: heading in (-pi, pi] [rad].
+        kappa: (n,) out: curvature, positive turning left [1/m].
+
+    libm's ``atan2`` and a cube of ``sqrt`` rather than numpy's ``arctan2``, ``hypot`` and
+    ``**``, whose AVX-512 code differs from libm in the last bits (docs/reproducibility.md).
+    """
+    for i in range(derivatives.shape[0]):
+        dx, dy = derivatives[i, 2], derivatives[i, 3]
+        theta[i] = math.atan2(dy, dx)
+        speed = math.sqrt(dx * dx + dy * dy)
+        kappa[i] = (dx * derivatives[i, 5] - dy * derivatives[i, 4]) / (speed * speed * speed)

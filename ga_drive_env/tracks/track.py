@@ -237,16 +237,19 @@ class Track:
         shape, out = self._evaluate(s)
         return out[:, :2].reshape(*shape, 2)
 
+    def _heading_curvature(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        shape, out = self._evaluate(s)
+        theta, kappa = np.empty(len(out)), np.empty(len(out))
+        chs.spline_heading_curvature(out, theta, kappa)
+        return theta.reshape(shape), kappa.reshape(shape)
+
     def heading(self, s: np.ndarray | float) -> np.ndarray:
         """Centreline heading theta_c = atan2(Y'_s, X'_s) in (-pi, pi] [rad] (eq:CHS_2)."""
-        shape, out = self._evaluate(s)
-        return np.arctan2(out[:, 3], out[:, 2]).reshape(shape)
+        return self._heading_curvature(s)[0]
 
     def curvature(self, s: np.ndarray | float) -> np.ndarray:
         """Curvature theta'_cs [1/m], positive turning left (eq:CHS_2)."""
-        shape, o = self._evaluate(s)
-        kappa = (o[:, 2] * o[:, 5] - o[:, 3] * o[:, 4]) / np.hypot(o[:, 2], o[:, 3]) ** 3
-        return kappa.reshape(shape)
+        return self._heading_curvature(s)[1]
 
     def to_global(self, s: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         """World point [m] at abscissa ``s`` and lateral offset ``y`` (left positive) [m]."""
