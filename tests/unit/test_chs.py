@@ -120,6 +120,17 @@ def test_circle_has_radius_curvature_and_analytic_heading(circle_track, circle_r
     assert np.hypot(*(circle_track.position(s) - expected).T).max() < 0.01
 
 
+def test_heading_is_libms_atan2_and_curvature_the_cross_product_formula(urban_lap):
+    # bit for bit libm's atan2 of the spline's tangent (numpy's arctan2 takes other code on
+    # AVX-512 CPUs); the curvature (x' y'' - y' x'') / |r'|^3 (eq:CHS_2) computed apart
+    s = np.linspace(0.0, urban_lap.length, 501)
+    d = np.empty((s.size, 6))
+    chs.evaluate_chs(urban_lap.s_knots, urban_lap.points, urban_lap.tangents, s, d)
+    assert [float(t) for t in urban_lap.heading(s)] == [math.atan2(r[3], r[2]) for r in d]
+    expected = [(r[2] * r[5] - r[3] * r[4]) / math.hypot(r[2], r[3]) ** 3 for r in d]
+    np.testing.assert_allclose(urban_lap.curvature(s), expected, rtol=1e-12, atol=1e-15)
+
+
 def test_stadium_curvature_zero_on_straights_and_inverse_radius_on_arcs(stadium_track,
                                                                        stadium_size):
     ls, r = stadium_size
