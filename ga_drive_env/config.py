@@ -12,11 +12,14 @@ from ga_drive_env.friction import FrictionProfile
 from ga_drive_env.obstacles import EllipseObstacle
 from ga_drive_env.reward import REWARD_MODES, RewardWeights
 from ga_drive_env.tracks.track import Track
+from ga_drive_env.traffic import TrafficConfig
 
 V_REF_MAX = 40.0
 """Largest reference speed accepted [m/s]; the model and its tyres are not meant beyond."""
 MAX_LAPS = 100.0
 """Largest number of laps of one episode [-]."""
+MAX_DISTANCE = 100_000.0
+"""Longest distance of one episode [m]."""
 MAX_TIME_LIMIT = 100_000.0
 """Largest time limit [s]."""
 MAX_OBSTACLES = 64
@@ -52,6 +55,9 @@ class EnvConfig:
     """``"urban_lap"``, a path to a CSV of centreline points (x,y [m]), or a Track."""
     laps: float = 1.0
     """Laps to drive before the episode is truncated as completed [-], in (0, MAX_LAPS]."""
+    distance: float | None = None
+    """Metres to drive before the episode is truncated as completed, instead of ``laps``
+    (which must then stay 1) [m], in (0, MAX_DISTANCE]."""
     time_limit: float | None = None
     """Truncation time [s]; default: twice the lap time at v_ref plus 30 s."""
     obstacles: tuple[EllipseObstacle, ...] | None = None
@@ -75,6 +81,9 @@ class EnvConfig:
     the paper's stage cost (:mod:`ga_drive_env.kernels.reward`)."""
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
     """Weights and scales of the reward terms."""
+    traffic: TrafficConfig | None = None
+    """What ``scenario="random"`` draws at each reset (None: ``TrafficConfig()``); only with
+    that scenario."""
 
     def __post_init__(self) -> None:
         owner = "EnvConfig"
@@ -88,6 +97,7 @@ class EnvConfig:
             raise TypeError(f"{owner}.track must be 'urban_lap', a CSV path or a Track, "
                             f"got {self.track!r}")
         check_real(owner, "laps", self.laps, 0.0, MAX_LAPS, low_open=True)
+        self._check_distance(owner)
         if self.time_limit is not None:
             check_real(owner, "time_limit", self.time_limit, 0.0, MAX_TIME_LIMIT,
                        low_open=True)
@@ -121,3 +131,15 @@ class EnvConfig:
         if not isinstance(self.reward_weights, RewardWeights):
             raise TypeError(f"{owner}.reward_weights must be a RewardWeights, "
                             f"got {self.reward_weights!r}")
+        if self.traffic is not None and not isinstance(self.traffic, TrafficConfig):
+            raise TypeError(f"{owner}.traffic must be a TrafficConfig or None, "
+                            f"got {self.traffic!r}")
+
+    def _check_distance(self, owner: str) -> None:
+        """``distance`` is in range and replaces ``laps`` (which must then stay 1)."""
+        if self.distance is None:
+            return
+        check_real(owner, "distance", self.distance, 0.0, MAX_DISTANCE, low_open=True)
+        if self.laps != 1.0:
+            raise ValueError(f"{owner}.distance replaces laps: give one of them, got "
+                             f"laps={self.laps!r} and distance={self.distance!r}")

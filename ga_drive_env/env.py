@@ -32,10 +32,15 @@ from ga_drive_env.kernels.episode import (
 )
 from ga_drive_env.kernels.obstacles import IO_S
 from ga_drive_env.observation import build_observation, observation_space
-from ga_drive_env.obstacles import as_array, check_on_track
-from ga_drive_env.scenarios import check_scenario_on_track, get_scenario
+from ga_drive_env.obstacles import EllipseObstacle, as_array, check_on_track
+from ga_drive_env.scenarios import (
+    SAMPLED_SCENARIO_NAMES,
+    check_scenario_on_track,
+    get_scenario,
+)
 from ga_drive_env.state import IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
 from ga_drive_env.tracks.track import load_track
+from ga_drive_env.traffic import TrafficConfig, sample_layout
 from ga_drive_env.vehicle import VehicleParams, default_vehicle
 
 CONTROL_PERIOD = 0.05
@@ -88,11 +93,15 @@ class UrbanLapEnv(gym.Env):
     On the centreline at the scenario's start abscissa, heading along the road, at ``v_ref``,
     with the torque that balances drag. ``randomize=True`` perturbs start, offset, speed and
     obstacle placements from the seeded ``np_random``; ``v_ref_range`` draws v_ref.
+    ``scenario="random"`` draws the obstacles (parked, slow and oncoming cars), a friction
+    patch and v_ref from the seeded ``np_random`` at each reset, on the route the episode
+    drives (:mod:`ga_drive_env.traffic`, settings ``traffic``).
 
     ## Episode end
     Terminated on ``collision`` (accurate ellipse gap < 0), ``off_road`` (|y| beyond half the
     road width) or ``loss_of_control`` (heading error > 90 deg, sideslip > 45 deg, or a
-    non-finite plant state). Truncated on ``lap_complete`` (``laps`` driven) or ``time_limit``.
+    non-finite plant state). Truncated on ``lap_complete`` (``laps``, or ``distance``,
+    driven) or ``time_limit``.
     ``info["termination"]`` says which. ``step`` after the end (or before the first
     ``reset``) raises RuntimeError; an obstacle overlapping the ego at reset raises ValueError.
     The time limit is the env's own (no ``TimeLimit`` wrapper: it is seconds that depend on
@@ -130,15 +139,21 @@ class UrbanLapEnv(gym.Env):
         """The plant's road friction (planners never see it)."""
         self.friction.check_on(self.track.length)
         self.nominal_vehicle: VehicleParams = default_vehicle()
+        self.route_length = (self.config.laps * self.track.length
+                             if self.config.distance is None else float(self.config.distance))
+        """Distance the episode drives before it completes [m] (``distance`` or ``laps``)."""
+        self.traffic: TrafficConfig | None = self._traffic()
+        """What a sampled scenario draws at each reset; None on a fixed scenario."""
         obstacles = (self.scenario.obstacles if self.config.obstacles is None
                      else self.config.obstacles)
         # obstacles lie within the narrowest road: its narrowest side, on both sides
         narrowest = (self.track.road_width if self.track.constant_width else
                      2.0 * float(np.min(self.track.half_widths(self.track.s_knots))))
         check_on_track(obstacles, self.track.length, narrowest)
+        self.obstacles: tuple[EllipseObstacle, ...] = tuple(obstacles)
+        """The episode's obstacles at t = 0 (a sampled scenario's: drawn at each reset)."""
         self._scenario_obstacles = as_array(obstacles)
         self._scenario_obstacles.setflags(write=False)
-        self._obstacle_labels = [o.label for o in obstacles]
         self._ended: str | None = BEFORE_RESET  # why the episode ended; None while it runs
         self.dt = CONTROL_PERIOD
         table = self.track.table()
@@ -148,8 +163,10 @@ class UrbanLapEnv(gym.Env):
         cfg = self.config
         self.time_limit = self._time_limit(self.v_ref)
         """This episode's time limit [s] (:meth:`_time_limit`)."""
-        # v_ref_range draws v_ref per episode: the longest limit is the range's slowest
+        # v_ref_range (or traffic) draws v_ref per episode: the longest limit is the slowest's
         slowest = self.v_ref if cfg.v_ref_range is None else float(cfg.v_ref_range[0])
+        if self.traffic is not None and cfg.v_ref is None:
+            slowest = float(self.traffic.v_ref[0])
         self.max_episode_steps = int(time_limit_steps(self._time_limit(slowest), CONTROL_PERIOD))
         """The most control steps an episode lasts: its time limit in steps (with
         ``v_ref_range``, the longest); ``env.spec.max_episode_steps`` reports it."""
@@ -165,14 +182,18 @@ class UrbanLapEnv(gym.Env):
                 mode=ACTION_MODES.index(cfg.action_mode), plant_dt=PLANT_STEP,
                 n_sub=int(round(CONTROL_PERIOD / PLANT_STEP)), period=CONTROL_PERIOD,
                 half_width=0.5 * self.track.road_width,
-                lap_distance=cfg.laps * self.track.length,
+                lap_distance=self.route_length,
                 ego_a=self.nominal_vehicle.semi_axes[0], ego_b=self.nominal_vehicle.semi_axes[1],
                 preview_spacing=float(cfg.preview_spacing), n_preview=int(cfg.n_preview),
                 n_obstacles_observed=int(cfg.n_obstacles_observed),
                 obstacle_range=float(cfg.obstacle_range)))
         """The road and the constant parameters for kernels
         (:class:`~ga_drive_env.kernels.episode.EnvParams`)."""
-        self.world: World = make_world(1, len(obstacles), self.friction.breakpoints()[0].shape[0])
+        room = (len(obstacles), self.friction.breakpoints()[0].shape[0])
+        if self.traffic is not None:  # room for the largest layout and its patch
+            room = (self.traffic.max_obstacles,
+                    room[1] if isinstance(cfg.mu, FrictionProfile) else 4)
+        self.world: World = make_world(1, *room)
         """This env's obstacles and road friction as one car's kernel arrays."""
         self.cars: Cars = make_cars(1, self.observation_space.shape[0])
         """This env's car as kernel arrays (one car)."""
@@ -181,6 +202,50 @@ class UrbanLapEnv(gym.Env):
         self._plan_overlay: np.ndarray | None = None
         self._trail: list[tuple[float, float]] = []
         self._renderer = None
+
+    def _traffic(self) -> TrafficConfig | None:
+        """The sampled scenario's settings, checked against the other options; None if fixed."""
+        cfg = self.config
+        if not self.scenario.sampled:
+            if cfg.traffic is not None:
+                raise ValueError(f"EnvConfig.traffic only applies to the sampled scenarios "
+                                 f"{list(SAMPLED_SCENARIO_NAMES)}, got scenario="
+                                 f"{cfg.scenario!r}")
+            return None
+        for name in ("obstacles", "v_ref_range"):
+            if getattr(cfg, name) is not None:
+                raise ValueError(f"EnvConfig.{name} does not apply to scenario "
+                                 f"{cfg.scenario!r}, which draws its obstacles and v_ref at "
+                                 f"each reset (set EnvConfig.traffic instead), got "
+                                 f"{name}={getattr(cfg, name)!r}")
+        if cfg.randomize:
+            raise ValueError(f"EnvConfig.randomize does not apply to scenario "
+                             f"{cfg.scenario!r}, which is drawn at each reset; got True")
+        traffic = cfg.traffic or TrafficConfig()
+        if not traffic.min_route <= self.route_length <= self.track.length:
+            name, value = (("laps", cfg.laps) if cfg.distance is None else
+                           ("distance", cfg.distance))
+            raise ValueError(f"EnvConfig.{name} must give a route in [{traffic.min_route:g}, "
+                             f"{self.track.length:.1f}] m (at most one lap of "
+                             f"{self.track.name!r}) on scenario {cfg.scenario!r}, got "
+                             f"{name}={value!r} ({self.route_length:.1f} m)")
+        return traffic
+
+    def _draw_layout(self, rng: np.random.Generator) -> None:
+        """Draw this episode's obstacles, friction and v_ref into this env's rows."""
+        cfg = self.config
+        own_friction = isinstance(cfg.mu, FrictionProfile)
+        layout = sample_layout(self.track, self.traffic, self.route_length, rng,
+                               *self.nominal_vehicle.semi_axes, v_ref=cfg.v_ref,
+                               base_mu=self.scenario.plant_friction(cfg.mu).base)
+        self.v_ref = layout.v_ref
+        self.time_limit = self._time_limit(self.v_ref)
+        self.obstacles = layout.obstacles
+        self._scenario_obstacles = as_array(layout.obstacles)
+        if not own_friction:
+            self.friction = layout.friction
+        self.world.n_obstacles[0] = len(layout.obstacles)
+        write_friction(self.friction, self.world, 0)
 
     @property
     def mu(self) -> float:
@@ -202,7 +267,7 @@ class UrbanLapEnv(gym.Env):
         """The configured time limit, else twice the lap time at ``v_ref`` [m/s] plus 30 s [s]."""
         if self.config.time_limit is not None:
             return self.config.time_limit
-        return 2.0 * self.config.laps * self.track.length / max(v_ref, 1.0) + 30.0
+        return 2.0 * self.route_length / max(v_ref, 1.0) + 30.0
 
     @property
     def spec(self) -> EnvSpec | None:
@@ -237,8 +302,12 @@ class UrbanLapEnv(gym.Env):
         if self.config.v_ref_range is not None:
             self.v_ref = float(rng.uniform(*self.config.v_ref_range))
             self.time_limit = self._time_limit(self.v_ref)
+        if self.traffic is not None:
+            self._draw_layout(rng)
         w, c = self.world, self.cars
         k = int(w.n_obstacles[0])
+        for rows in (w.obstacles_t0[0, k:], w.obstacles[0, k:], w.gaps[0, k:]):
+            rows[:] = np.nan  # a batch's padding, and a sampled scenario's smaller layout
         start_obstacles = w.obstacles_t0[0, :k]
         start_obstacles[:] = self._scenario_obstacles
         s0 = self.scenario.start_s
@@ -278,7 +347,7 @@ class UrbanLapEnv(gym.Env):
                        gaps)
         if k and gaps.min() < 0.0:
             j = int(np.argmin(gaps))
-            raise ValueError(f"obstacle {j} ({self._obstacle_labels[j]}) overlaps the ego at "
+            raise ValueError(f"obstacle {j} ({self.obstacles[j].label}) overlaps the ego at "
                              f"its start (s = {s0:.1f} m, gap {gaps[j]:.2f} m): move the "
                              "obstacle or the start")
         self._ended = None

@@ -49,6 +49,8 @@ class ScenarioSpec:
             ``default_mu`` everywhere.
         training_only: a layout for training the learned policy, not one of the paper's
             experiments: left out of :data:`SCENARIO_NAMES` (what ``--scenario all`` runs).
+        sampled: the env draws the obstacles, friction and v_ref at each reset
+            (:mod:`ga_drive_env.traffic`); left out of :data:`SCENARIO_NAMES`.
     """
 
     name: str
@@ -63,9 +65,11 @@ class ScenarioSpec:
     figures: tuple[str, ...] = ()
     friction: FrictionProfile | None = None
     training_only: bool = False
+    sampled: bool = False
 
     def __post_init__(self) -> None:
         check_bool("ScenarioSpec", "training_only", self.training_only)
+        check_bool("ScenarioSpec", "sampled", self.sampled)
         if not self.v_refs or min(self.v_refs) < 0:
             raise ValueError(f"ScenarioSpec.v_refs must be non-empty and >= 0, got {self.v_refs}")
         if not self.mus or min(self.mus) <= 0:
@@ -118,10 +122,11 @@ class ScenarioSpec:
 REQUIRED_SCENARIO_KEYS = ("description", "paper_outcome", "v_refs", "default_v_ref", "mus",
                           "start_s", "obstacles")
 """Keys every scenario entry must have (its name is the entry's key)."""
-OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures", "mu_profile", "training_only")
+OPTIONAL_SCENARIO_KEYS = ("paper_outcome_by_mu", "figures", "mu_profile", "training_only",
+                          "sampled")
 """Keys a scenario entry may have: ``{"mu": outcome}`` overrides, per-scenario figure names,
-a friction profile (``{"base": mu, "patches": [[s_start, s_end, mu], ...]}``) and the
-training-only mark (a bool)."""
+a friction profile (``{"base": mu, "patches": [[s_start, s_end, mu], ...]}``), the
+training-only mark and the sampled mark (bools)."""
 SCENARIO_KEYS = REQUIRED_SCENARIO_KEYS + OPTIONAL_SCENARIO_KEYS
 """Every key allowed in a scenario entry."""
 OBSTACLE_KEYS = (*(f.name for f in fields(EllipseObstacle)), "why")
@@ -166,6 +171,7 @@ def _scenario(name: str, entry: dict) -> ScenarioSpec:
         friction=(FrictionProfile.from_data(entry["mu_profile"], f"{where}, mu_profile")
                   if "mu_profile" in entry else None),
         training_only=entry.get("training_only", False),
+        sampled=entry.get("sampled", False),
     )
 
 
@@ -189,8 +195,11 @@ def scenarios() -> dict[str, ScenarioSpec]:
 
 
 SCENARIO_NAMES: tuple[str, ...] = tuple(name for name, spec in scenarios().items()
-                                        if not spec.training_only)
+                                        if not (spec.training_only or spec.sampled))
 """The shipped evaluation scenarios' names, in the order of ``data/scenarios.json``."""
+SAMPLED_SCENARIO_NAMES: tuple[str, ...] = tuple(name for name, spec in scenarios().items()
+                                                if spec.sampled)
+"""The scenarios drawn at each reset (``random``; :mod:`ga_drive_env.traffic`)."""
 TRAINING_SCENARIO_NAMES: tuple[str, ...] = tuple(name for name, spec in scenarios().items()
                                                  if spec.training_only)
 """The shipped training-only scenarios' names (buildable by name, never evaluated)."""

@@ -9,9 +9,9 @@ options, seed and actions.
 
 Sub-envs may differ: ``per_env`` is a sequence of N option dicts merged over the shared
 keyword options (e.g. ``[{"scenario": "lap"}, {"scenario": "parked", "mu": 0.4}, ...]``);
-scenario, v_ref, mu (a number or a friction profile), obstacles, randomisation and time
-limit may differ, while the track, the
-action mode, the laps and the observation settings must be the same for all.
+scenario, v_ref, mu (a number or a friction profile), obstacles, randomisation, traffic
+settings and time limit may differ, while the track, the action mode, the laps (or distance)
+and the observation settings must be the same for all.
 
 Autoreset follows Gymnasium 1.x (``autoreset_mode``, also in ``metadata``):
 
@@ -53,7 +53,7 @@ from ga_drive_env.kernels.episode import (
     make_world,
 )
 
-SHARED_OPTIONS = ("track", "action_mode", "laps", "n_preview", "preview_spacing",
+SHARED_OPTIONS = ("track", "action_mode", "laps", "distance", "n_preview", "preview_spacing",
                   "n_obstacles_observed", "obstacle_range", "reward", "reward_weights")
 """Options every sub-env must share (they fix the spaces, the track and the reward)."""
 MAX_ENVS = 65_536
@@ -116,8 +116,8 @@ class UrbanLapVectorEnv(VectorEnv):
         self.dt = first.dt
 
         n = self.num_envs
-        self.world = make_world(n, max(int(e.world.n_obstacles[0]) for e in self.envs),
-                                max(int(e.world.n_breaks[0]) for e in self.envs))
+        self.world = make_world(n, max(e.world.obstacles.shape[1] for e in self.envs),
+                                max(e.world.mu_s.shape[1] for e in self.envs))
         """Every car's obstacles and friction (:class:`~ga_drive_env.kernels.episode.World`)."""
         self.cars = make_cars(n, self.single_observation_space.shape[0])
         """Every car's arrays (:class:`~ga_drive_env.kernels.episode.Cars`)."""

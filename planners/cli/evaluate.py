@@ -8,6 +8,7 @@ Examples:
     ga-drive-evaluate --env highway:racetrack-v1 --policy ga-mpc mppi pure-pursuit --seeds 0 1
     ga-drive-evaluate --scenario all --seeds 0 1 2 --backend ray    # local Ray, all cores
     ga-drive-evaluate --scenario all --backend ray --ray-address HEAD:6379   # a cluster
+    ga-drive-evaluate --policy ga-mpc ppo --suite urban-test --episodes 100 --workers 2
 
 Every option is checked before the first episode (exit 2, nothing written). Rows are
 appended to metrics.csv as episodes finish; Ctrl-C stops the sweep, keeps the finished rows
@@ -25,6 +26,7 @@ from pathlib import Path
 from ga_drive_env.friction import parse_patches
 from ga_drive_env.highway.bridge import ELLIPSE_FITS, MAPPINGS, BridgeConfig
 from ga_drive_env.scenarios import SCENARIO_NAMES
+from ga_drive_env.suites import suites
 from planners.cli.parser import CommandParser
 from planners.errors import ConfigError
 from planners.evaluation.episode import EvalConfig
@@ -35,10 +37,12 @@ from planners.evaluation.sweep import RunOptions, run_sweep
 from planners.registry import policy_names
 
 URBAN = "urban"
-URBAN_ONLY = ("scenario", "mu", "video")
+URBAN_ONLY = ("scenario", "mu", "video", "suite", "episodes")
 """Options that only apply to ``--env urban``."""
 HIGHWAY_ONLY = ("mapping", "ellipse")
 """Options that only apply to ``--env highway:<id>``."""
+GRID_ONLY = ("scenario", "v_ref", "mu", "mu_profile", "track", "seeds", "time_limit")
+"""Options a suite run does not take: the suite sets every episode."""
 DEFAULT_SCENARIO = "lap"
 DEFAULT_V_REF = 8.0
 INTERRUPTED = 130
@@ -48,7 +52,8 @@ FLAGS = {
     "seeds": "--seeds", "track": "--track", "time_limit": "--time-limit",
     "friction_patches": "--mu-profile", "workers": "--workers", "bridge": "--env",
     "out": "--out", "run_name": "--run-name", "overwrite": "--overwrite", "backend": "--backend",
-    "ray_address": "--ray-address", "threads": "--threads",
+    "ray_address": "--ray-address", "threads": "--threads", "suite": "--suite",
+    "n_episodes": "--episodes",
 }
 """The option of each field of EvalConfig, HighwayEvalConfig and RunOptions."""
 
@@ -71,6 +76,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", choices=[*SCENARIO_NAMES, "all"],
                    help=f"scenarios (default: {DEFAULT_SCENARIO} at {DEFAULT_V_REF:g} m/s; "
                         f"'all': {', '.join(SCENARIO_NAMES)})")
+    p.add_argument("--suite", choices=list(suites()),
+                   help="run a benchmark suite instead of scenarios (docs/benchmark.md): "
+                        + "; ".join(f"{name}: {suite.description}"
+                                    for name, suite in suites().items()))
+    p.add_argument("--episodes", type=int,
+                   help="--suite: its first N episodes, each driven by every --policy "
+                        "(default: all)")
     p.add_argument("--v-ref", nargs="+", type=float,
                    help="reference speeds [m/s] (default: each scenario's paper values)")
     p.add_argument("--mu", nargs="+", type=float,
@@ -128,6 +140,13 @@ def config_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) 
     """The parsed arguments of an ``--env urban`` run as an EvalConfig (ValueError)."""
     if given(parser, args, HIGHWAY_ONLY):
         raise ValueError("--mapping and --ellipse only apply to --env highway:<id>")
+    if args.suite is not None or args.episodes is not None:
+        wrong = given(parser, args, GRID_ONLY)
+        if wrong and args.suite is not None:
+            raise ValueError(f"{', '.join(wrong)} do not apply to --suite (the suite sets "
+                             "every episode)")
+        return EvalConfig(policies=tuple(args.policy), suite=args.suite,
+                          n_episodes=args.episodes)
     if args.scenario is None:
         scenarios = (DEFAULT_SCENARIO,)
         v_refs = tuple(args.v_ref) if args.v_ref else (DEFAULT_V_REF,)

@@ -26,7 +26,10 @@ from ga_drive_env.highway.bridge import ENV_PREFIX, BridgeConfig
 from ga_drive_env.highway.env import HighwayBridgeEnv
 from ga_drive_env.kernels.vehicle import with_friction
 from ga_drive_env.scenarios import check_scenario_on_track, get_scenario
+from ga_drive_env.state import IX_S
+from ga_drive_env.suites import SuiteEpisode, get_suite
 from ga_drive_env.tracks.track import load_track
+from ga_drive_env.traffic import TrafficConfig
 from planners.base import Policy, SupportsPlan
 from planners.context import PolicyContext
 from planners.errors import ConfigError
@@ -56,6 +59,31 @@ class EpisodeSpec:
     """The highway-env scene the episode runs in (a
     :class:`~ga_drive_env.highway.env.HighwayBridgeEnv`; ``scenario``, ``v_ref`` and
     ``time_limit`` then repeat its id, speed and duration); None: ``GaDrive/UrbanLap-v0``."""
+    distance: float | None = None
+    """Metres the episode drives (None: one lap)."""
+    traffic: TrafficConfig | None = None
+    """What a sampled scenario draws (None: its defaults)."""
+    suite: str | None = None
+    """The suite the episode belongs to (None: none)."""
+    episode: int | None = None
+    """The episode's index in ``suite``."""
+
+    @classmethod
+    def of_suite(cls, policy: str, episode: SuiteEpisode) -> EpisodeSpec:
+        """Episode ``episode`` of a suite driven by ``policy``.
+
+        A sampled scenario's v_ref is drawn at reset: NaN here, the row records the drawn one.
+        """
+        kw = episode.env_kwargs
+        return cls(policy, kw["scenario"], float(kw.get("v_ref", math.nan)),
+                   float(kw.get("mu", 0.7)), episode.seed, kw.get("track", "urban_lap"),
+                   distance=kw.get("distance"), traffic=kw.get("traffic"), suite=episode.suite,
+                   episode=episode.index)
+
+    @property
+    def sampled(self) -> bool:
+        """Whether the env draws the scenario at reset (``scenario="random"``)."""
+        return self.bridge is None and get_scenario(self.scenario).sampled
 
     def make_env(self, render_mode: str | None = None) -> gym.Env:
         """The episode's env, built afresh: the bridge's scene, else ours (:meth:`env_kwargs`)."""
@@ -67,8 +95,12 @@ class EpisodeSpec:
         """Keywords for ``gym.make``."""
         mu = self.mu if self.friction_patches is None else FrictionProfile(
             base=self.mu, patches=self.friction_patches)
-        return {"scenario": self.scenario, "v_ref": self.v_ref, "mu": mu,
-                "track": self.track, "time_limit": self.time_limit}
+        kw = {"scenario": self.scenario, "v_ref": None if self.sampled else self.v_ref,
+              "mu": mu, "track": self.track, "time_limit": self.time_limit}
+        for name in ("distance", "traffic"):
+            if getattr(self, name) is not None:
+                kw[name] = getattr(self, name)
+        return kw
 
     def plant_friction(self) -> FrictionProfile:
         """The friction along the road that the episode's plant drives on."""
@@ -167,7 +199,11 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
         v_ref=base.v_ref, dt=base.dt, y_bounds=(base.track.bound_low, base.track.bound_high),
         track=base.track.table(), **plant_model(base))
     metrics = {"policy": spec.policy, "scenario": spec.scenario, "track": spec.track,
-               "v_ref": spec.v_ref, "mu": spec.mu, "seed": spec.seed, **metrics}
+               "v_ref": base.v_ref if spec.sampled else spec.v_ref, "mu": spec.mu,
+               "seed": spec.seed, **metrics}
+    if spec.suite is not None:
+        metrics = {"suite": spec.suite, "episode": spec.episode, **metrics,
+                   **layout_columns(base, np.asarray(clearances), states)}
     return EpisodeResult(
         spec=spec, t=np.arange(len(states)) * base.dt, states=states, inputs=inputs,
         obstacles=np.asarray(obstacles), clearances=clearances,
@@ -210,7 +246,29 @@ def obstacle_names(env: gym.Env) -> tuple[str, ...]:
     base = env.unwrapped
     if isinstance(base, HighwayBridgeEnv):
         return base.obstacle_names
-    return tuple(o.name for o in base.scenario.obstacles)
+    return tuple(o.name for o in base.obstacles)
+
+
+def layout_columns(base, clearances: np.ndarray, states: np.ndarray) -> dict:
+    """What a suite row adds: the layout driven and where the episode ended.
+
+    ``layout``: the counts of parked, slow and oncoming cars and friction patches;
+    ``closest_obstacle``: the obstacle of the smallest clearance of the episode (empty
+    without obstacles); ``end_in_turn``: whether the episode ended inside a turn of the road.
+    """
+    names = [o.name for o in base.obstacles]
+    kinds = {kind: sum(n.startswith(kind) for n in names)
+             for kind in ("parked", "slow", "oncoming")}
+    layout = " ".join(f"{k}={v}" for k, v in kinds.items())
+    layout += f" patches={len(base.friction.patches)}"
+    closest = ""
+    if names and np.isfinite(clearances).any():
+        closest = names[int(np.nanargmin(np.nanmin(clearances, axis=0)))]
+    s_end = float(states[-1, IX_S]) % base.track.length
+    in_turn = any((s_end - t.s_start) % base.track.length
+                  <= (t.s_end - t.s_start) % base.track.length for t in base.track.turns())
+    return {"road": base.track.name, "layout": layout, "closest_obstacle": closest,
+            "end_in_turn": in_turn}
 
 
 def bridge_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
@@ -298,6 +356,12 @@ class EvalConfig:
     """Processes for the sweep (1: in this process)."""
     record_plans: bool = True
     """Keep each step's planned horizon (needed by the top-view figures)."""
+    suite: str | None = None
+    """A benchmark suite (:mod:`ga_drive_env.suites`) whose first ``n_episodes`` episodes
+    each policy drives, instead of the cross product of scenarios, speeds, frictions and
+    seeds (those fields then keep their defaults)."""
+    n_episodes: int | None = None
+    """Episodes of ``suite`` [-] (None: all of it)."""
     extra: dict = field(default_factory=dict, compare=False)
     """Free-form metadata written to config.json."""
 
@@ -310,12 +374,15 @@ class EvalConfig:
         """
         owner = "EvalConfig"
         check_policies(owner, self.policies)
+        check_workers(owner, self.workers)
+        if self.suite is not None or self.n_episodes is not None:
+            self._check_suite(owner)
+            return
         for name in self.scenarios:
             try:
                 get_scenario(name)
             except ValueError as err:
                 raise ConfigError.of(owner, "scenarios", err) from None
-        check_workers(owner, self.workers)
         check_seeds(owner, self.seeds)
         for name, values in (("v_refs", self.v_refs), ("mus", self.mus)):
             if values is not None and (not values or min(values) < 0 or
@@ -335,6 +402,23 @@ class EvalConfig:
             except ValueError as err:
                 raise ConfigError.of(owner, "scenarios", err) from None
         self._check_env_values(owner, track.length)
+
+    def _check_suite(self, owner: str) -> None:
+        """The suite exists and holds ``n_episodes``; the grid's fields keep their defaults."""
+        if self.suite is None:
+            raise ConfigError(owner, "n_episodes", f"needs a suite, got {self.n_episodes!r}")
+        try:
+            get_suite(self.suite).episodes(self.n_episodes)
+        except ValueError as err:
+            raise ConfigError.of(owner, "suite" if "must be one of" in str(err)
+                                 else "n_episodes", err) from None
+        defaults = EvalConfig.__dataclass_fields__
+        for name in ("scenarios", "v_refs", "mus", "seeds", "track", "time_limit",
+                     "friction_patches"):
+            if getattr(self, name) != defaults[name].default:
+                raise ConfigError(owner, name, f"does not apply to a suite run (the suite "
+                                  f"{self.suite!r} sets every episode), got "
+                                  f"{getattr(self, name)!r}")
 
     def _check_env_values(self, owner: str, length: float) -> None:
         """Each episode's speed, friction and time limit as its env takes them, field by field."""
@@ -360,7 +444,15 @@ class EvalConfig:
         return self.record_plans
 
     def episodes(self) -> list[EpisodeSpec]:
-        """Every episode of the sweep, in a fixed order."""
+        """Every episode of the sweep, in a fixed order.
+
+        A suite's go episode by episode, each driven by every policy in turn, so that an
+        interrupted run holds pairs.
+        """
+        if self.suite is not None:
+            return [EpisodeSpec.of_suite(policy, episode)
+                    for episode in get_suite(self.suite).episodes(self.n_episodes)
+                    for policy in self.policies]
         out = []
         for scenario in self.scenarios:
             spec = get_scenario(scenario)
@@ -378,6 +470,8 @@ def episode_label(spec: EpisodeSpec) -> str:
     """The configuration of one episode in a line (progress bar, failure reports)."""
     if spec.bridge is not None:
         return f"{spec.policy} seed {spec.seed}"
+    if spec.suite is not None:
+        return f"{spec.policy} {spec.suite} episode {spec.episode} ({spec.track}, {spec.scenario})"
     extra = "" if spec.track == "urban_lap" else f" track={spec.track}"
     if spec.time_limit is not None:
         extra += f" time_limit={spec.time_limit:g}"

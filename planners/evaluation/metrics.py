@@ -239,6 +239,18 @@ runs of the same episode agree on every column but these."""
 
 METRIC_COLUMNS = tuple(m.name for m in METRICS)
 """Stable CSV column order (the names of :data:`METRICS`)."""
+SUITE_METRICS: tuple[Metric, ...] = (
+    Metric("suite", "-", "benchmark suite (ga_drive_env/data/suites.json)", header="suite"),
+    Metric("episode", "-", "episode of the suite: the same index is the same road and traffic "
+           "for every policy", header="episode"),
+    *METRICS,
+    Metric("road", "-", "the episode's road (a track name)"),
+    Metric("layout", "-", "parked, slow and oncoming cars and friction patches of the episode"),
+    Metric("closest_obstacle", "-", "obstacle of the smallest clearance, empty without any"),
+    Metric("end_in_turn", "-", "the episode ended inside a turn of the road"),
+)
+"""The columns of a suite run: :data:`METRICS` and the suite's episode and its layout
+(``planners.evaluation.episode.layout_columns``)."""
 
 
 def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.ndarray,

@@ -35,6 +35,7 @@ from planners.evaluation.highway import (
     write_top_views,
 )
 from planners.evaluation.jobs import DEFAULT_THREADS, JobResults
+from planners.evaluation.metrics import METRICS, SUITE_METRICS, Metric
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS, numba_cache_is_cold, worker_count
 from planners.evaluation.provenance import provenance
@@ -188,13 +189,15 @@ def create_run_dir(out: Path, name: str, overwrite: bool = False) -> Path:
 def run_name(places: Sequence[str], policies: Sequence[str], seeds: Sequence[int]) -> str:
     """``places_policies_seed<seeds>_<YYYYmmdd-HHMMSS>``, a :data:`PORTABLE_NAME`.
 
+    Without seeds (a suite run: its places say how many episodes) the seed part is left out.
+
     The items of each list are joined by ``.``, other characters than the portable ones
     become ``-`` (``ga-mpc:n_pop=100`` is ``ga-mpc-n_pop-100``), and the part before the time
     is cut to keep the name within :data:`MAX_NAME` characters.
     """
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    described = portable(f"{'.'.join(places)}_{'.'.join(policies)}"
-                         f"_seed{'.'.join(map(str, seeds))}")
+    seed_part = f"_seed{'.'.join(map(str, seeds))}" if seeds else ""
+    described = portable(f"{'.'.join(places)}_{'.'.join(policies)}{seed_part}")
     return f"{described[:MAX_NAME - len(stamp) - 1]}_{stamp}"
 
 
@@ -230,6 +233,11 @@ def cold_kernels(policies: Sequence[str]) -> bool:
     return numba_cache_is_cold(kernels)
 
 
+def _table(config: Sweep) -> tuple[Metric, ...]:
+    """The metric columns of the sweep's rows (a suite's have its episode and layout)."""
+    return SUITE_METRICS if getattr(config, "suite", None) else METRICS
+
+
 def _ray_session(options: RunOptions, workers: int):
     """The Ray of a ``ray`` run (a null context for the pool)."""
     if options.backend != "ray":
@@ -240,9 +248,11 @@ def _ray_session(options: RunOptions, workers: int):
 
 
 def _places(config: Sweep) -> tuple[str, ...]:
-    """What the run folder's name says the sweep drove on."""
+    """What the run folder's name says the sweep drove on (a suite: its name and size)."""
     if isinstance(config, HighwayEvalConfig):
         return (config.bridge.env_id,)
+    if config.suite is not None:
+        return (f"{config.suite}-{len(config.episodes()) // len(config.policies)}",)
     return config.scenarios
 
 
@@ -307,7 +317,8 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
             raise ConfigError("RunOptions", "threads",
                               f"{options.job_threads}: the largest node of "
                               f"{ray_info.describe()} has {ray_info.node_cpus} CPUs")
-        name = options.run_name or run_name(_places(config), config.policies, config.seeds)
+        seeds = () if getattr(config, "suite", None) else config.seeds
+        name = options.run_name or run_name(_places(config), config.policies, seeds)
         try:
             run_dir = create_run_dir(options.out, name, options.overwrite)
         except OSError as err:
@@ -322,11 +333,11 @@ def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
         start = time.perf_counter()
         results = evaluate(config, progress=options.progress, backend=options.backend,
                            ray_address=options.ray_address, threads=options.threads,
-                           on_result=MetricsAppender(run_dir / "metrics.csv"))
+                           on_result=MetricsAppender(run_dir / "metrics.csv", _table(config)))
         wall = time.perf_counter() - start
     title = (f"ga-drive on highway-env {config.bridge.env_id}: {name}"
              if isinstance(config, HighwayEvalConfig) else f"ga-drive evaluation {name}")
-    files += write_metrics(results, run_dir)
+    files += write_metrics(results, run_dir, _table(config))
     files.append(_write_summary(config, results, run_dir, title))
     files += _report_failures(results, n_jobs, run_dir, log)
     table = None

@@ -12,6 +12,7 @@ from gymnasium.vector import AutoresetMode
 
 import ga_drive_env  # noqa: F401  (registers the env)
 from ga_drive_env import vector
+from ga_drive_env.traffic import TrafficConfig
 from ga_drive_env.vector import UrbanLapVectorEnv
 
 ENV_ID = "GaDrive/UrbanLap-v0"
@@ -38,20 +39,30 @@ def same_info(single: dict, batched: dict) -> bool:
             and single["reward_terms"] == batched["reward_terms"])
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_each_car_is_the_single_env_bit_for_bit_across_autoresets(seed):
-    venv = make_vec()
-    singles = [gym.make(ENV_ID, time_limit=SHORT, **car) for car in CARS]
+RANDOM_CARS = (
+    {"scenario": "random"},
+    {"scenario": "random", "traffic": TrafficConfig(parked=(2, 3), oncoming=(1, 1))},
+    {"scenario": "random", "v_ref": 5.0, "mu": 0.5},
+    {"scenario": "lap"},
+)
+"""Sampled scenarios: each reset draws a layout of its own size (and friction, v_ref)."""
+
+
+def assert_cars_are_single_envs(cars, seed: int, **shared) -> None:
+    """Every car of a batch of ``cars`` steps as a single env, across autoresets."""
+    venv = gym.make_vec(ENV_ID, num_envs=len(cars), vectorization_mode="vector_entry_point",
+                        per_env=cars, time_limit=SHORT, **shared)
+    singles = [gym.make(ENV_ID, time_limit=SHORT, **shared, **car) for car in cars]
     rng = np.random.default_rng(seed)
     obs, _ = venv.reset(seed=seed)
     for i, env in enumerate(singles):
         assert np.array_equal(env.reset(seed=seed + i)[0], obs[i])
-    pending = [False] * len(CARS)
+    pending = [False] * len(cars)
     resets = 0
     for _ in range(500):
-        actions = rng.uniform(-1.0, 1.0, (len(CARS), 2)).astype(np.float32)
+        actions = rng.uniform(-1.0, 1.0, (len(cars), 2)).astype(np.float32)
         obs, rewards, terminated, truncated, info = venv.step(actions)
-        sub = venv.sub_infos(info, range(len(CARS)))
+        sub = venv.sub_infos(info, range(len(cars)))
         for i, env in enumerate(singles):
             if pending[i]:  # NEXT_STEP: the step after an end is the reset
                 o, s_info = env.reset()
@@ -63,7 +74,26 @@ def test_each_car_is_the_single_env_bit_for_bit_across_autoresets(seed):
             assert np.array_equal(o, obs[i])
             assert (r, te, tr) == (rewards[i], terminated[i], truncated[i])
             assert same_info(s_info, sub[i])
-    assert resets >= len(CARS)  # the test crossed autoresets of every car
+    assert resets >= len(cars)  # the test crossed autoresets of every car
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_each_car_is_the_single_env_bit_for_bit_across_autoresets(seed):
+    assert_cars_are_single_envs(CARS, seed)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_random_scenarios_are_the_single_env_bit_for_bit_across_autoresets(seed):
+    assert_cars_are_single_envs(RANDOM_CARS, seed, distance=200.0)
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                        per_env=RANDOM_CARS[:2], distance=200.0)
+    venv.reset(seed=seed)
+    counts = venv.unwrapped.world.n_obstacles
+    assert counts[1] >= 3  # two parked cars at least and the oncoming one
+    # the batch has room for the largest layout of any car; rows past a car's own are NaN
+    assert venv.unwrapped.world.obstacles.shape[1] == max(
+        e.traffic.max_obstacles for e in venv.unwrapped.envs)
+    assert np.isnan(venv.unwrapped.world.obstacles[0, counts[0]:]).all()
 
 
 def test_same_step_autoreset_returns_the_new_episode_and_the_final_one_in_info():

@@ -9,6 +9,7 @@ import pytest
 from ga_drive_env import SCENARIO_NAMES
 from ga_drive_env.scenarios import (
     OBSTACLE_KEYS,
+    SAMPLED_SCENARIO_NAMES,
     SCENARIO_KEYS,
     TRAINING_SCENARIO_NAMES,
     get_scenario,
@@ -53,8 +54,10 @@ def test_names_come_from_the_data_in_file_order(tmp_path):
     shipped = resources.files("ga_drive_env").joinpath("data/scenarios.json").read_text()
     data = {k: v for k, v in json.loads(shipped).items() if not k.startswith("_")}
     assert tuple(scenarios()) == tuple(data)
-    assert SCENARIO_NAMES == tuple(k for k, v in data.items() if not v.get("training_only"))
+    assert SCENARIO_NAMES == tuple(k for k, v in data.items()
+                                   if not (v.get("training_only") or v.get("sampled")))
     assert TRAINING_SCENARIO_NAMES == tuple(k for k, v in data.items() if v.get("training_only"))
+    assert SAMPLED_SCENARIO_NAMES == ("random",)
 
 
 def test_the_evaluation_scenarios_are_the_five_and_course_is_for_training_only():
