@@ -19,16 +19,8 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from ga_drive_env.info import TERMINATION_REASONS, TRUNCATION_REASONS
+from planners.evaluation import stats
 from planners.evaluation.report import markdown_table
-from planners.evaluation.stats import (
-    MISSING_TEXT,
-    Estimate,
-    bootstrap_mean,
-    mcnemar_exact_p,
-    paired_difference,
-    paired_rate_difference,
-    wilson_interval,
-)
 
 OUTCOMES = ("success", "collision", "off_road", "loss_of_control", "timeout", "out_of_bounds")
 """An episode's outcome (:func:`outcome`), each episode exactly one."""
@@ -92,9 +84,9 @@ def group_by(rows: Iterable[dict], key: str) -> dict[str, list[dict]]:
     return groups
 
 
-def outcome_rate(rows: Sequence[dict], name: str, confidence: float = 0.95) -> Estimate:
+def outcome_rate(rows: Sequence[dict], name: str, confidence: float = 0.95) -> stats.Estimate:
     """The share of ``rows`` whose :func:`outcome` is ``name``, with its Wilson interval."""
-    return wilson_interval(sum(outcome(r) == name for r in rows), len(rows), confidence)
+    return stats.wilson_interval(sum(outcome(r) == name for r in rows), len(rows), confidence)
 
 
 def lap_values(rows: Sequence[dict], key: str) -> np.ndarray:
@@ -110,7 +102,7 @@ def lap_median(rows: Sequence[dict], key: str) -> float:
 
 
 def _number_text(value: float, precision: int) -> str:
-    return MISSING_TEXT if math.isnan(value) else f"{value:.{precision}f}"
+    return stats.MISSING_TEXT if math.isnan(value) else f"{value:.{precision}f}"
 
 
 def _table(header: Sequence[str], lines: Iterable[Sequence[str]]) -> str:
@@ -144,10 +136,10 @@ def rate_table(rows: Sequence[dict], confidence: float = 0.95, seed: int = 0) ->
                 *(outcome_rate(episodes, name, confidence).percent()
                   for name in ("success", "collision", "off_road")),
                 *(str(counts[name]) for name in ("loss_of_control", "timeout", "out_of_bounds")),
-                bootstrap_mean(lap_values(episodes, "closed_loop_cost"), confidence,
+                stats.bootstrap_mean(lap_values(episodes, "closed_loop_cost"), confidence,
                                seed=seed).text(1),
                 _number_text(lap_median(episodes, "closed_loop_cost"), 1),
-                bootstrap_mean(lap_values(episodes, "mean_speed_mps"), confidence,
+                stats.bootstrap_mean(lap_values(episodes, "mean_speed_mps"), confidence,
                                seed=seed).text(2),
             ])
     return _table(header, lines)
@@ -157,7 +149,11 @@ def _by_episode(rows: Sequence[dict]) -> dict[int, dict]:
     """One policy's rows of one suite by episode index (the same road and traffic for all)."""
     episodes = {}
     for row in rows:
-        index = int(row["episode"])
+        try:
+            index = int(row["episode"])
+        except ValueError:
+            raise ValueError(f"column 'episode' must be an integer, got {row['episode']!r}"
+                             ) from None
         if index in episodes:
             raise ValueError(f"policy {row['policy']!r} has episode {index} of suite "
                              f"{row['suite']!r} twice")
@@ -166,19 +162,19 @@ def _by_episode(rows: Sequence[dict]) -> dict[int, dict]:
 
 
 def lap_difference(pairs: Sequence[tuple[dict, dict]], key: str, confidence: float = 0.95,
-                   seed: int = 0) -> Estimate:
+                   seed: int = 0) -> stats.Estimate:
     """Mean of column ``key``'s difference row - reference row over (row, reference row) pairs.
 
     With a bootstrap interval over the pairs (:func:`stats.paired_difference`).
     """
     values = np.array([[cell_value(r, key) for r in pair] for pair in pairs],
                       dtype=float).reshape(-1, 2)
-    return paired_difference(values[:, 0], values[:, 1], confidence, seed=seed)
+    return stats.paired_difference(values[:, 0], values[:, 1], confidence, seed=seed)
 
 
 def _p_text(p: float) -> str:
     if math.isnan(p):
-        return MISSING_TEXT
+        return stats.MISSING_TEXT
     return "<0.001" if p < 0.001 else f"{p:.3f}"
 
 
@@ -214,9 +210,9 @@ def paired_table(rows: Sequence[dict], reference_policy: str, confidence: float 
             laps = [(r, r_ref) for r, r_ref in pairs if completed(r) and completed(r_ref)]
             lines.append([
                 suite, policy, str(len(pairs)),
-                paired_rate_difference(success, success_reference, confidence).percent(
+                stats.paired_rate_difference(success, success_reference, confidence).percent(
                     unit=" pp"),
-                _p_text(mcnemar_exact_p(success, success_reference)),
+                _p_text(stats.mcnemar_exact_p(success, success_reference)),
                 str(len(laps)),
                 lap_difference(laps, "closed_loop_cost", confidence, seed).text(1),
                 lap_difference(laps, "mean_speed_mps", confidence, seed).text(2),

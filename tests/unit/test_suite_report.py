@@ -134,6 +134,8 @@ def test_paired_table_rejects_bad_input():
         paired_table(rows, "nmpc")
     with pytest.raises(ValueError, match="episode 0 of suite 'city' twice"):
         paired_table(rows + [row("mppi", 0)], "ga")
+    with pytest.raises(ValueError, match="'episode' must be an integer, got 'first'"):
+        paired_table(rows + [row("mppi", "first")], "ga")
 
 
 def test_lap_difference_is_row_minus_reference():
