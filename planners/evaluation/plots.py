@@ -15,10 +15,11 @@ from ga_drive_env.kernels.obstacles import IO_A, IO_B, IO_S, IO_THETA, IO_VS, IO
 from ga_drive_env.render import ellipse_outline
 from ga_drive_env.scenarios import SCENARIO_NAMES, get_scenario
 from ga_drive_env.state import IX_DELTA, IX_PSI, IX_S, IX_TAU, IX_VX, IX_Y
-from ga_drive_env.tracks.track import Track
+from ga_drive_env.tracks.track import Track, load_track
 from planners.evaluation.episode import EpisodeResult
 from planners.evaluation.metrics import WARM_UP_PLANS
 from planners.evaluation.report import portable
+from planners.evaluation.suite_report import outcome
 
 TURN_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#ff7f0e")
 """Turn 1..4 colours, as the paper shades its turns."""
@@ -549,4 +550,21 @@ def write_figures(results: Sequence[EpisodeResult], track: Track, out_dir: Path,
                 save(fig, name)
     if compute_times:
         save(compute_time(results), "compute_time.png")
+    return written
+
+
+def write_failure_views(results: Sequence[EpisodeResult], out_dir: Path,
+                        limit: int = 12) -> list[Path]:
+    """Top views of the first ``limit`` failed episodes of a suite run, each on its own road.
+
+    File names say suite, episode and policy (``failure_urban-test_17_ga-mpc.png``).
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for r in [r for r in results if outcome(r.metrics) != "success"][:limit]:
+        s = r.spec
+        fig = top_view(r, load_track(s.track))
+        path = out_dir / portable(f"failure_{s.suite}_{s.episode}_{s.policy}.png")
+        fig.savefig(path, bbox_inches="tight")
+        written.append(path)
     return written

@@ -242,3 +242,63 @@ def front_table(rows: Sequence[dict], confidence: float = 0.95) -> str:
                       _number_text(lap_median(episodes, "closed_loop_cost"), 1)]
         lines.append(cells)
     return _table(header, lines)
+
+
+def obstacle_kind(name: str) -> str:
+    """What kind of car an obstacle of a random scenario is, from its name (``traffic.py``)."""
+    for kind in ("parked beside oncoming", "parked", "slow", "oncoming"):
+        if name.startswith(kind):
+            return kind
+    return name or "no obstacle"
+
+
+def failure_category(row: dict) -> str:
+    """What went wrong in a failed episode, from its row: outcome, and where or with what.
+
+    Collisions and timeouts name the kind of the closest car (a timeout: stalled behind it);
+    leaving the road, losing control and leaving the bound say whether it happened in a turn
+    and whether the layout had a friction patch.
+    """
+    kind = outcome(row)
+    if kind in ("collision", "timeout"):
+        car = obstacle_kind(str(row.get("closest_obstacle", "")))
+        return f"collision with a {car} car" if kind == "collision" else f"stalled ({car} car)"
+    where = "in a turn" if str(row.get("end_in_turn")) == "True" else "on a straight"
+    patch = "" if "patches=0" in str(row.get("layout", "")) else ", friction patch on the route"
+    return f"{kind.replace('_', ' ')} {where}{patch}"
+
+
+def failure_table(rows: Sequence[dict]) -> str:
+    """Markdown: every failed episode with its category and its fault.
+
+    An episode some policy passed is feasible: its failures are the failing policy's. An
+    episode no policy passed may still be feasible (the rule of ``ga_drive_env.traffic`` lets
+    it through) but is marked, to be looked at before blaming a planner.
+    """
+    passed = {(r["suite"], int(cell_value(r, "episode"))) for r in rows
+              if outcome(r) == "success"}
+    header = ["suite", "episode", "policy", "road", "layout", "outcome", "category", "fault"]
+    lines = []
+    for r in rows:
+        if outcome(r) == "success":
+            continue
+        episode = int(cell_value(r, "episode"))
+        lines.append([r["suite"], str(episode), r["policy"], str(r.get("road", "")),
+                      str(r.get("layout", "")), outcome(r), failure_category(r),
+                      "planner (another policy passed it)" if (r["suite"], episode) in passed
+                      else "layout? (no policy passed it)"])
+    return _table(header, lines) if lines else "No failures."
+
+
+def suite_summary(rows: Sequence[dict], confidence: float = 0.95, seed: int = 0) -> str:
+    """The Markdown of a suite run: outcomes, the paired comparison, the failures.
+
+    The paired comparison is against the first policy, when there are several.
+    """
+    parts = [f"## Outcomes\n\n{rate_table(rows, confidence, seed)}"]
+    policies = list(group_by(rows, "policy"))
+    if len(policies) > 1:
+        parts.append(f"## Paired against {policies[0]} (same episodes)\n\n"
+                     f"{paired_table(rows, policies[0], confidence, seed)}")
+    parts.append(f"## Failures\n\n{failure_table(rows)}")
+    return "\n\n".join(parts)

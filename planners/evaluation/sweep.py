@@ -36,7 +36,7 @@ from planners.evaluation.highway import (
 )
 from planners.evaluation.jobs import DEFAULT_THREADS, JobResults
 from planners.evaluation.metrics import METRICS, SUITE_METRICS, Metric
-from planners.evaluation.plots import write_figures
+from planners.evaluation.plots import write_failure_views, write_figures
 from planners.evaluation.pool import BACKENDS, numba_cache_is_cold, worker_count
 from planners.evaluation.provenance import provenance
 from planners.evaluation.report import (
@@ -49,6 +49,7 @@ from planners.evaluation.report import (
     write_metrics,
     write_summary,
 )
+from planners.evaluation.suite_report import suite_summary
 from planners.extras import missing_extra
 
 Log = Callable[[str], None]
@@ -277,6 +278,11 @@ def _report_failures(results: JobResults, n_jobs: int, run_dir: Path, log: Log) 
 def _write_summary(config: Sweep, results: JobResults, run_dir: Path, title: str) -> Path:
     if isinstance(config, HighwayEvalConfig):
         return write_highway_summary(results, run_dir, title)
+    if config.suite is not None:
+        path = run_dir / "summary.md"
+        text = suite_summary([r.metrics for r in results]) if results else "No episodes."
+        path.write_text(f"# {title}\n\n{text}\n")
+        return path
     return write_summary([r.metrics for r in results], run_dir, title)
 
 
@@ -287,6 +293,11 @@ def _write_report(config: Sweep, results: JobResults, run_dir: Path,
         files = write_top_views(results, config.bridge, run_dir) if options.figures else []
         return files, policy_table(results)
     files = []
+    if config.suite is not None:
+        rows = [r.metrics for r in results]
+        if options.figures:
+            files += write_failure_views(results, run_dir)
+        return files, suite_summary(rows)
     if options.figures:
         files += write_figures(results, load_track(config.track), run_dir)
     if options.video and not results.failures:
