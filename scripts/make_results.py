@@ -35,14 +35,16 @@ from ga_drive_env.tracks.track import Track
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
-from planners.evaluation.provenance import command_line, machine_line, provenance
+from planners.evaluation.provenance import command_line, machine_line, produced_by, provenance
 from planners.evaluation.report import (
     comparison_table,
     markdown_table,
     merge_rows,
     metric_rows,
     read_metrics,
+    replace_block,
     success_table,
+    write_document,
     write_metric_rows,
     write_summary,
 )
@@ -97,21 +99,6 @@ def readme_block(metrics: Sequence[dict], produced_by: str) -> str:
         f"Made by {produced_by}.",
         README_END,
     ])
-
-
-def replace_readme_block(readme: str, block: str) -> str:
-    """The README text with its results block replaced (ValueError if the markers are gone)."""
-    pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
-    if not pattern.search(readme):
-        raise ValueError(f"README has no {README_START} ... {README_END} block")
-    return pattern.sub(lambda _: block, readme, count=1)
-
-
-def write_results_doc(path: Path, text: str) -> Path:
-    """Write the document, creating its folder."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return path
 
 
 def available_policies() -> tuple[str, ...]:
@@ -205,23 +192,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     # its links are relative to docs/highway/, its headings one level below this document's
     extra = ([re.sub(r"^#", "##", highway.read_text().replace("](", "](highway/"), flags=re.M)]
              if highway.exists() else [])
-    write_results_doc(args.docs / "results.md",
-                      results_markdown(metrics, produced_by(run), figures, discussion, extra))
+    write_document(args.docs / "results.md",
+                   results_markdown(metrics, produced_by(run), figures, discussion, extra))
     block = readme_block(metrics, produced_by(run, machine=False))
-    args.readme.write_text(replace_readme_block(args.readme.read_text(), block))
+    args.readme.write_text(replace_block(args.readme.read_text(), README_START, README_END,
+                                         block))
     print(f"wrote {args.docs / 'results.md'} and the README's results block")
     return 0
-
-
-def produced_by(run: dict, machine: bool = True) -> str:
-    """Markdown naming the run's command (and machine), then each ``--add``'s."""
-    def one(entry):
-        return f"`{entry['command']}`" + (f" on {entry['machine']}" if machine else "")
-
-    text = one(run)
-    for added in run.get("additions", []):
-        text += f", then {one(added)} (the rows of {', '.join(added['policies'])})"
-    return text
 
 
 def sweep_config(args: argparse.Namespace) -> EvalConfig:

@@ -111,3 +111,18 @@ def machine_line() -> str:
 def command_line(module: str, argv: Sequence[str] | None) -> str:
     """``python -m module`` and its arguments (``argv``, or this process's when None)."""
     return f"python -m {module} {shlex.join(sys.argv[1:] if argv is None else argv)}".rstrip()
+
+
+def produced_by(run: dict, machine: bool = True) -> str:
+    """Markdown naming a run record's command (and machine), then each addition's.
+
+    ``run`` holds ``command`` and ``machine`` (:func:`command_line`, :func:`machine_line`) and
+    optionally ``additions``, each with its ``command``, ``machine`` and ``policies``.
+    """
+    def one(entry):
+        return f"`{entry['command']}`" + (f" on {entry['machine']}" if machine else "")
+
+    text = one(run)
+    for added in run.get("additions", []):
+        text += f", then {one(added)} (the rows of {', '.join(added['policies'])})"
+    return text

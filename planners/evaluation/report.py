@@ -243,3 +243,21 @@ def success_table(metrics: Sequence[dict]) -> str:
         cost = statistics.median(m["closed_loop_cost"] for m in own)
         lines.append(md_row([policy, *cells, f"{cost:.1f}"]))
     return "\n".join(lines)
+
+
+def replace_block(text: str, start: str, end: str, block: str) -> str:
+    """``text`` with its ``start`` ... ``end`` block replaced by ``block``.
+
+    ``block`` repeats the markers; ValueError naming them if they are gone from ``text``.
+    """
+    pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
+    if not pattern.search(text):
+        raise ValueError(f"no {start} ... {end} block to replace")
+    return pattern.sub(lambda _: block, text, count=1)
+
+
+def write_document(path: Path, text: str) -> Path:
+    """Write a generated document, creating its folder."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path

@@ -244,12 +244,17 @@ def front_table(rows: Sequence[dict], confidence: float = 0.95) -> str:
     return _table(header, lines)
 
 
+CAR_KINDS = {"parked beside oncoming": "a parked car beside an oncoming one",
+             "parked": "a parked car", "slow": "a slow car", "oncoming": "an oncoming car"}
+"""What each name prefix of a random scenario's cars (``ga_drive_env/traffic.py``) says."""
+
+
 def obstacle_kind(name: str) -> str:
-    """What kind of car an obstacle of a random scenario is, from its name (``traffic.py``)."""
-    for kind in ("parked beside oncoming", "parked", "slow", "oncoming"):
-        if name.startswith(kind):
+    """What car an obstacle is, from its name: a random scenario's kind, else its name."""
+    for prefix, kind in CAR_KINDS.items():
+        if name.startswith(prefix):
             return kind
-    return name or "no obstacle"
+    return f"obstacle {name}" if name else "no obstacle"
 
 
 def failure_category(row: dict) -> str:
@@ -262,10 +267,16 @@ def failure_category(row: dict) -> str:
     kind = outcome(row)
     if kind in ("collision", "timeout"):
         car = obstacle_kind(str(row.get("closest_obstacle", "")))
-        return f"collision with a {car} car" if kind == "collision" else f"stalled ({car} car)"
+        return f"collision with {car}" if kind == "collision" else f"stalled near {car}"
     where = "in a turn" if str(row.get("end_in_turn")) == "True" else "on a straight"
     patch = "" if "patches=0" in str(row.get("layout", "")) else ", friction patch on the route"
     return f"{kind.replace('_', ' ')} {where}{patch}"
+
+
+def passed_episodes(rows: Sequence[dict]) -> set[tuple[str, int]]:
+    """(suite, episode) of every episode some policy of ``rows`` passed: feasible ones."""
+    return {(r["suite"], int(cell_value(r, "episode"))) for r in rows
+            if outcome(r) == "success"}
 
 
 def failure_table(rows: Sequence[dict]) -> str:
@@ -275,8 +286,7 @@ def failure_table(rows: Sequence[dict]) -> str:
     episode no policy passed may still be feasible (the rule of ``ga_drive_env.traffic`` lets
     it through) but is marked, to be looked at before blaming a planner.
     """
-    passed = {(r["suite"], int(cell_value(r, "episode"))) for r in rows
-              if outcome(r) == "success"}
+    passed = passed_episodes(rows)
     header = ["suite", "episode", "policy", "road", "layout", "outcome", "category", "fault"]
     lines = []
     for r in rows:
@@ -302,3 +312,22 @@ def suite_summary(rows: Sequence[dict], confidence: float = 0.95, seed: int = 0)
                      f"{paired_table(rows, policies[0], confidence, seed)}")
     parts.append(f"## Failures\n\n{failure_table(rows)}")
     return "\n\n".join(parts)
+
+
+def category_table(rows: Sequence[dict]) -> str:
+    """Markdown: per suite and policy, the failures of each :func:`failure_category`.
+
+    Split by fault: another policy passed the episode, or none did.
+    """
+    passed = passed_episodes(rows)
+    counts: dict[tuple[str, str, str], list[int]] = {}
+    for r in rows:
+        if outcome(r) == "success":
+            continue
+        key = (r["suite"], r["policy"], failure_category(r))
+        tally = counts.setdefault(key, [0, 0])
+        tally[0 if (r["suite"], int(cell_value(r, "episode"))) in passed else 1] += 1
+    header = ["suite", "policy", "category", "planner (another policy passed it)",
+              "no policy passed it"]
+    lines = [[*key, str(a), str(b)] for key, (a, b) in counts.items()]
+    return _table(header, lines) if lines else "No failures."
