@@ -49,7 +49,8 @@ class EnvConfig:
     whole road on a scenario without any), or a :class:`FrictionProfile` that replaces the
     scenario's; planners keep their own nominal 0.7."""
     track: Any = "urban_lap"
-    """``"urban_lap"``, a path to a CSV of centreline points (x,y [m]), or a Track."""
+    """``"urban_lap"``, ``"procedural:<seed>"`` (a generated urban road), a path to a CSV of
+    centreline points (x,y [m]), or a Track."""
     laps: float = 1.0
     """Laps to drive before the episode is truncated as completed [-], in (0, MAX_LAPS]."""
     time_limit: float | None = None
@@ -85,8 +86,8 @@ class EnvConfig:
         if self.mu is not None and not isinstance(self.mu, FrictionProfile):
             check_real(owner, "mu", self.mu, 0.0, 2.0, low_open=True)
         if not isinstance(self.track, (str, os.PathLike, Track)):
-            raise TypeError(f"{owner}.track must be 'urban_lap', a CSV path or a Track, "
-                            f"got {self.track!r}")
+            raise TypeError(f"{owner}.track must be 'urban_lap', 'procedural:N', a CSV path or "
+                            f"a Track, got {self.track!r}")
         check_real(owner, "laps", self.laps, 0.0, MAX_LAPS, low_open=True)
         if self.time_limit is not None:
             check_real(owner, "time_limit", self.time_limit, 0.0, MAX_TIME_LIMIT,

@@ -542,15 +542,24 @@ def is_urban_lap(track: Track) -> bool:
 
 
 def load_track(spec: str | os.PathLike | Track) -> Track:
-    """``"urban_lap"``, the path of a centreline file (:meth:`Track.from_file`), or a Track."""
+    """The track a spec names: ``"urban_lap"``, ``"procedural:<seed>"``, a file, or a Track.
+
+    ``"procedural:<seed>"`` is :func:`ga_drive_env.tracks.procedural.procedural_track`, a
+    file is read by :meth:`Track.from_file`.
+    """
+    from ga_drive_env.tracks import procedural  # it builds on Track
+
     if isinstance(spec, Track):
         return spec
     if isinstance(spec, str) and spec == "urban_lap":
         return Track.urban_lap()
+    if isinstance(spec, str) and (seed := procedural.seed_of(spec)) is not None:
+        return procedural.procedural_track(seed)
     if isinstance(spec, (str, os.PathLike)) and Path(spec).suffix.lower() in formats.suffixes() \
             and Path(spec).is_file():
         return Track.from_file(spec)
-    raise ValueError(f"track must be 'urban_lap', the path of an existing "
+    raise ValueError(f"track must be 'urban_lap', '{procedural.PREFIX}N' (N a seed in [0, "
+                     f"{procedural.SEED_MAX}]), the path of an existing "
                      f"{formats.suffixes_text()} file or a Track, got {spec!r}")
 
 

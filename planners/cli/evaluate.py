@@ -79,7 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu-profile", metavar="S0-S1=MU,...",
                    help="patches of other friction along the road, e.g. 200-235=0.3,345-380=0.3 "
                         "(replaces the scenario's patches; ramps of 2 m at each end)")
-    p.add_argument("--track", default="urban_lap", help="urban_lap or a CSV of x,y [m]")
+    p.add_argument("--track", default="urban_lap",
+                   help="urban_lap, procedural:N (the generated urban road of seed N in "
+                        "0..2**31-1) or a centreline file (.csv of x,y [m], .gpx)")
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--time-limit", type=float,
                    help="episode time limit [s] (default: the env's; racetrack: 300 s)")
