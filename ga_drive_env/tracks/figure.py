@@ -1,4 +1,4 @@
-"""A figure of a fitted track over the points it was fitted to (``ga-drive-track``).
+"""Figures of tracks: a fit over its points (``ga-drive-track``), a gallery of roads.
 
 matplotlib is imported when a figure is drawn, and only its object API is used (no pyplot
 state), so this runs headless.
@@ -7,6 +7,7 @@ state), so this runs headless.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -65,3 +66,32 @@ def fit_figure(track: Track, points: np.ndarray):
 def save_fit_figure(track: Track, points: np.ndarray, path: str | os.PathLike) -> None:
     """Write :func:`fit_figure` as an image (PNG by the file's extension)."""
     fit_figure(track, points).savefig(path)
+
+
+def gallery_figure(tracks: Sequence[Track], titles: Sequence[str], ncols: int = 4):
+    """The road edges of several tracks, one panel each with its title, s = 0 marked.
+
+    Args:
+        tracks: the tracks, drawn row by row.
+        titles: one title per track.
+        ncols: panels per row.
+
+    Returns:
+        A matplotlib ``Figure``.
+    """
+    from matplotlib.figure import Figure
+
+    nrows = -(-len(tracks) // ncols)
+    fig = Figure(figsize=(4.0 * ncols, 3.6 * nrows), dpi=100, layout="constrained")
+    for k, (track, title) in enumerate(zip(tracks, titles, strict=True)):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        centre = track.position(np.linspace(0.0, track.length, 4000))
+        ax.plot(centre[:, 0], centre[:, 1], color="0.6", lw=0.5, ls="--")
+        for edge in track.edges():
+            ax.plot(edge[:, 0], edge[:, 1], color="black", lw=0.6)
+        ax.plot(*track.points[0], ">", ms=6, color="tab:red")
+        ax.set_aspect("equal")
+        ax.set_title(title, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    return fig

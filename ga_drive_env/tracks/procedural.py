@@ -21,7 +21,8 @@ A road is drawn in four steps, every draw from ``numpy.random.default_rng([seed,
 The centreline is lines and arcs, computed analytically with Python's ``math`` (libm, the
 same bits on any CPU; numpy's vectorised transcendental functions are not). The track's
 knots are on it, with its exact unit tangents, at every piece's ends and at most
-:data:`KNOT_SPACING` apart inside a piece, so each CHS segment spans one line or one arc;
+:data:`KNOT_SPACING` (:data:`ARC_KNOT_SPACING` on an arc) apart inside a piece, so each CHS
+segment spans one line or one arc;
 ``s`` is the centreline's arc length, 0 in the middle of the longest straight, driven
 counter-clockwise. The road must then pass the quality gate (no crossing, every radius above
 the inner half width) and keep :data:`MIN_CLEARANCE` between parts of the road that are not
@@ -82,8 +83,11 @@ SIDE_WIDTH_RANGE = (2.75, 4.0)
 """Distance from the centreline to either edge of a road of varying width [m]."""
 WIDTH_NODE_SPACING = (60.0, 200.0)
 """Range of the spacing of a varying road's width nodes along s [m]."""
-KNOT_SPACING = 2.0
-"""Largest distance between two knots of the track along the centreline [m]."""
+KNOT_SPACING = 4.0
+"""Largest distance between two knots of the track along a straight (the paper's ds) [m]."""
+ARC_KNOT_SPACING = 1.0
+"""Largest distance between two knots along an arc [m]: a CHS segment over an arc of angle
+a overshoots its curvature by about a^2 / 12 (0.3 % for 1 m of a 5 m radius)."""
 SAMPLE_SPACING = 1.0
 """Largest spacing of :attr:`ProceduralRoad.samples` along the centreline [m]."""
 MIN_CLEARANCE = 12.0
@@ -214,7 +218,7 @@ def _draw(seed: int, rng: np.random.Generator) -> ProceduralRoad:
     if not LAP_MIN <= length <= LAP_MAX:
         raise _Redraw(f"lap of {length:.1f} m outside [{LAP_MIN:g}, {LAP_MAX:g}] m")
     pieces = _start_on_longest_straight(pieces)
-    s_samples, samples, _, _ = _sample(pieces, SAMPLE_SPACING)
+    s_samples, samples, _, _ = _sample(pieces, SAMPLE_SPACING, SAMPLE_SPACING)
     _check_clearance(s_samples, samples, length)
     track, piece_of_knot = _track(f"{PREFIX}{seed}", pieces, rng)
     try:
@@ -361,17 +365,18 @@ def _start_on_longest_straight(pieces: list[Piece]) -> list[Piece]:
             + pieces[:k] + [line._replace(length=half)])
 
 
-def _sample(pieces: list[Piece], spacing: float
+def _sample(pieces: list[Piece], spacing: float, arc_spacing: float
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Points of the centreline from s = 0 to before the closing point.
 
-    Every piece's start, and points at most ``spacing`` [m] apart inside it: abscissae (N,)
-    [m], points (N, 2) [m], headings (N,) [rad] and the index (N,) of each point's piece.
+    Every piece's start, and points at most ``spacing`` [m] (``arc_spacing`` on an arc)
+    apart inside it: abscissae (N,) [m], points (N, 2) [m], headings (N,) [rad] and the
+    index (N,) of each point's piece.
     """
     s_out, xy_out, theta_out, piece_out = [], [], [], []
     s0 = 0.0
     for k, p in enumerate(pieces):
-        m = max(1, math.ceil(p.length / spacing))
+        m = max(1, math.ceil(p.length / (spacing if p.curvature == 0.0 else arc_spacing)))
         for i in range(m):
             sigma = p.length * i / m
             x, y, theta = p.at(sigma)
@@ -428,7 +433,7 @@ def _track(name: str, pieces: list[Piece], rng: np.random.Generator
 
     Also returns the piece (K,) each segment spans.
     """
-    s, xy, theta, piece_of_knot = _sample(pieces, KNOT_SPACING)
+    s, xy, theta, piece_of_knot = _sample(pieces, KNOT_SPACING, ARC_KNOT_SPACING)
     length = math.fsum(p.length for p in pieces)
     s = np.append(s, length)
     xy = np.vstack((xy, xy[:1]))
