@@ -18,8 +18,10 @@ A road is drawn in four steps, every draw from ``numpy.random.default_rng([seed,
    have left and right widths drawn per side in :data:`SIDE_WIDTH_RANGE` at nodes every
    :data:`WIDTH_NODE_SPACING`, linear in s between them.
 
-The centreline is lines and arcs, computed analytically with Python's ``math`` (libm, the
-same bits on any CPU; numpy's vectorised transcendental functions are not). The track's
+The centreline is lines and arcs, computed analytically in Python float arithmetic with the
+sines, cosines and arctangents of :mod:`ga_drive_env.tracks.portable_math` (neither libm's,
+which glibc picks by CPU, nor numpy's), so a seed gives the same road bit for bit on any
+machine. The track's
 knots are on it, with its exact unit tangents, at every piece's ends and at most
 :data:`KNOT_SPACING` (:data:`ARC_KNOT_SPACING` on an arc) apart inside a piece, so each CHS
 segment spans one line or one arc;
@@ -42,6 +44,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ga_drive_env.tracks import quality
+from ga_drive_env.tracks.portable_math import atan, sin_cos
 from ga_drive_env.tracks.quality import QualityGate
 from ga_drive_env.tracks.track import DEFAULT_MARGIN, Track
 
@@ -121,22 +124,30 @@ class Piece(NamedTuple):
     """Start point x [m]."""
     y: float
     """Start point y [m]."""
-    heading: float
-    """Heading at the start [rad]."""
+    ux: float
+    """Unit tangent at the start, x [-]."""
+    uy: float
+    """Unit tangent at the start, y [-]."""
     length: float
     """Arc length [m]."""
     curvature: float
     """Signed curvature [1/m], positive turning left."""
 
-    def at(self, sigma: float) -> tuple[float, float, float]:
-        """Point x, y [m] and heading [rad] at ``sigma`` [m] from the piece's start."""
-        k = self.curvature
-        theta = self.heading + k * sigma
+    def at(self, sigma: float) -> tuple[float, float, float, float]:
+        """Point x, y [m] and unit tangent x, y [-] at ``sigma`` [m] from the piece's start.
+
+        On an arc, the start tangent turned by ``a = curvature * sigma``: the point is
+        ``p0 + (sin a * u0 + (1 - cos a) * n0) / curvature``, with ``1 - cos a = 2 sin^2(a/2)``
+        (no cancellation) and ``n0`` the start normal, to the left.
+        """
+        k, ux, uy = self.curvature, self.ux, self.uy
         if k == 0.0:
-            return (self.x + sigma * math.cos(self.heading),
-                    self.y + sigma * math.sin(self.heading), theta)
-        return (self.x + (math.sin(theta) - math.sin(self.heading)) / k,
-                self.y - (math.cos(theta) - math.cos(self.heading)) / k, theta)
+            return self.x + sigma * ux, self.y + sigma * uy, ux, uy
+        sin_a, cos_a = sin_cos(k * sigma)
+        sin_half = sin_cos(0.5 * k * sigma)[0]
+        along, across = sin_a / k, 2.0 * sin_half * sin_half / k
+        return (self.x + along * ux - across * uy, self.y + along * uy + across * ux,
+                cos_a * ux - sin_a * uy, cos_a * uy + sin_a * ux)
 
 
 class ProceduralRoad(NamedTuple):
@@ -245,7 +256,7 @@ def _block(rows: tuple[str, ...], rng: np.random.Generator) -> list[tuple[float,
     xs = np.concatenate(([0.0], np.cumsum(widths)))
     ys = np.concatenate(([0.0], np.cumsum(heights)))
     unit = [(float(xs[i]), float(ys[j])) for i, j in grid]
-    perimeter = math.fsum(math.dist(unit[k - 1], unit[k]) for k in range(len(unit)))
+    perimeter = math.fsum(_distance(unit[k - 1], unit[k]) for k in range(len(unit)))
     shortest = min(float(widths.min()), float(heights.min()))
     low = max(LAP_MIN, perimeter * CELL_MIN / shortest)
     if low > LAP_MAX:
@@ -294,7 +305,7 @@ def _features(corners: list[tuple[float, float]], rng: np.random.Generator
     for k in range(n):
         (ax, ay), (bx, by) = corners[k], corners[(k + 1) % n]
         out.append((ax, ay))
-        side = math.hypot(bx - ax, by - ay)
+        side = _distance((ax, ay), (bx, by))
         ux, uy = (bx - ax) / side, (by - ay) / side
         chicane = side >= FEATURE_MIN_SIDE and rng.random() < FEATURE_PROBABILITY
         s_bend = (k < n - 1 and side >= FEATURE_MIN_SIDE and not chicane
@@ -325,12 +336,15 @@ def _fillet(corners: list[tuple[float, float]], rng: np.random.Generator) -> lis
     """Lines and arcs: each corner rounded with a drawn radius, from the first side's start."""
     n = len(corners)
     sides = [(corners[k], corners[(k + 1) % n]) for k in range(n)]
-    headings = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in sides]
-    lengths = [math.dist(a, b) for a, b in sides]
+    lengths = [_distance(a, b) for a, b in sides]
+    units = [((b[0] - a[0]) / d, (b[1] - a[1]) / d) for (a, b), d in zip(sides, lengths,
+                                                                          strict=True)]
     turns, cuts, radii = [], [], []
     for k in range(n):  # corner k joins side k - 1 to side k
-        turn = math.remainder(headings[k] - headings[k - 1], 2.0 * math.pi)
-        half_tan = math.tan(0.5 * abs(turn))
+        (ux, uy), (vx, vy) = units[k - 1], units[k]
+        cross, dot = ux * vy - uy * vx, ux * vx + uy * vy
+        half_tan = abs(cross) / (1.0 + dot)  # tan(|turn| / 2)
+        turn = math.copysign(2.0 * atan(half_tan), cross)
         room = 0.5 * (min(lengths[k - 1], lengths[k]) - MIN_STRAIGHT)
         radius = min(rng.uniform(RADIUS_MIN, RADIUS_MAX), room / half_tan)
         if radius < RADIUS_MIN:
@@ -342,16 +356,22 @@ def _fillet(corners: list[tuple[float, float]], rng: np.random.Generator) -> lis
     pieces = []
     for k in range(n):
         (ax, ay), _ = sides[k]
-        h = headings[k]
-        c, s = math.cos(h), math.sin(h)
+        c, s = units[k]
         start = cuts[k]
-        pieces.append(Piece(ax + start * c, ay + start * s, h,
+        pieces.append(Piece(ax + start * c, ay + start * s, c, s,
                             lengths[k] - cuts[k] - cuts[(k + 1) % n], 0.0))
         j = (k + 1) % n
         end = lengths[k] - cuts[j]
-        pieces.append(Piece(ax + end * c, ay + end * s, h, radii[j] * abs(turns[j]),
+        pieces.append(Piece(ax + end * c, ay + end * s, c, s, radii[j] * abs(turns[j]),
                             math.copysign(1.0 / radii[j], turns[j])))
     return pieces
+
+
+def _distance(a: tuple[float, float] | np.ndarray, b: tuple[float, float] | np.ndarray
+              ) -> float:
+    """Distance between two points [m], in basic arithmetic and sqrt (the same bits anywhere)."""
+    dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
+    return math.sqrt(dx * dx + dy * dy)
 
 
 def _start_on_longest_straight(pieces: list[Piece]) -> list[Piece]:
@@ -360,7 +380,7 @@ def _start_on_longest_straight(pieces: list[Piece]) -> list[Piece]:
             key=lambda i: pieces[i].length)
     line = pieces[k]
     half = 0.5 * line.length
-    x, y, _ = line.at(half)
+    x, y, _, _ = line.at(half)
     return ([line._replace(x=x, y=y, length=line.length - half)] + pieces[k + 1:]
             + pieces[:k] + [line._replace(length=half)])
 
@@ -370,22 +390,22 @@ def _sample(pieces: list[Piece], spacing: float, arc_spacing: float
     """Points of the centreline from s = 0 to before the closing point.
 
     Every piece's start, and points at most ``spacing`` [m] (``arc_spacing`` on an arc)
-    apart inside it: abscissae (N,) [m], points (N, 2) [m], headings (N,) [rad] and the
-    index (N,) of each point's piece.
+    apart inside it: abscissae (N,) [m], points (N, 2) [m], unit tangents (N, 2) [-] and
+    the index (N,) of each point's piece.
     """
-    s_out, xy_out, theta_out, piece_out = [], [], [], []
+    s_out, xy_out, tangent_out, piece_out = [], [], [], []
     s0 = 0.0
     for k, p in enumerate(pieces):
         m = max(1, math.ceil(p.length / (spacing if p.curvature == 0.0 else arc_spacing)))
         for i in range(m):
             sigma = p.length * i / m
-            x, y, theta = p.at(sigma)
+            x, y, tx, ty = p.at(sigma)
             s_out.append(s0 + sigma)
             xy_out.append((x, y))
-            theta_out.append(theta)
+            tangent_out.append((tx, ty))
             piece_out.append(k)
         s0 += p.length
-    return np.array(s_out), np.array(xy_out), np.array(theta_out), np.array(piece_out)
+    return np.array(s_out), np.array(xy_out), np.array(tangent_out), np.array(piece_out)
 
 
 def _deviation(track: Track, pieces: list[Piece], piece_of_knot: np.ndarray) -> float:
@@ -401,12 +421,11 @@ def _deviation(track: Track, pieces: list[Piece], piece_of_knot: np.ndarray) -> 
     worst = 0.0
     for (x, y), k in zip(xy.tolist(), np.repeat(piece_of_knot, len(t)).tolist(), strict=True):
         p = pieces[k]
-        c, n = math.cos(p.heading), math.sin(p.heading)
         if p.curvature == 0.0:
-            d = abs((x - p.x) * n - (y - p.y) * c)
+            d = abs((x - p.x) * p.uy - (y - p.y) * p.ux)
         else:
             r = 1.0 / p.curvature
-            d = abs(math.hypot(x - (p.x - r * n), y - (p.y + r * c)) - abs(r))
+            d = abs(_distance((x, y), (p.x - r * p.uy, p.y + r * p.ux)) - abs(r))
         worst = max(worst, d)
     return worst
 
@@ -422,7 +441,7 @@ def _check_clearance(s: np.ndarray, samples: np.ndarray, length: float) -> None:
     for i, j in cKDTree(samples).query_pairs(MIN_CLEARANCE):
         apart = abs(s[i] - s[j])
         if min(apart, length - apart) > CLEARANCE_ARC:
-            raise _Redraw(f"the road comes within {math.dist(samples[i], samples[j]):.1f} m "
+            raise _Redraw(f"the road comes within {_distance(samples[i], samples[j]):.1f} m "
                           f"of itself at s = {s[i]:.0f} and {s[j]:.0f} m (least "
                           f"{MIN_CLEARANCE:g} m)")
 
@@ -433,11 +452,10 @@ def _track(name: str, pieces: list[Piece], rng: np.random.Generator
 
     Also returns the piece (K,) each segment spans.
     """
-    s, xy, theta, piece_of_knot = _sample(pieces, KNOT_SPACING, ARC_KNOT_SPACING)
+    s, xy, tangents, piece_of_knot = _sample(pieces, KNOT_SPACING, ARC_KNOT_SPACING)
     length = math.fsum(p.length for p in pieces)
     s = np.append(s, length)
     xy = np.vstack((xy, xy[:1]))
-    tangents = np.array([(math.cos(t), math.sin(t)) for t in theta])
     tangents = np.vstack((tangents, tangents[:1]))
     if rng.random() < 0.5:
         width = float(rng.uniform(*WIDTH_RANGE))
@@ -445,12 +463,18 @@ def _track(name: str, pieces: list[Piece], rng: np.random.Generator
                      bound_low=-(0.5 * width - DEFAULT_MARGIN),
                      bound_high=0.5 * width - DEFAULT_MARGIN), piece_of_knot
     n_nodes = max(2, round(length / rng.uniform(*WIDTH_NODE_SPACING)))
-    s_nodes = np.linspace(0.0, length, n_nodes + 1)
+    spacing = length / n_nodes
     sides = []
     for _ in range(2):
-        w = rng.uniform(*SIDE_WIDTH_RANGE, n_nodes)
-        sides.append(np.interp(s, s_nodes, np.append(w, w[0])))
-    road_width = float(np.mean(sides[0][:-1] + sides[1][:-1]))
+        w = rng.uniform(*SIDE_WIDTH_RANGE, n_nodes).tolist()
+        w.append(w[0])
+        at_knots = []
+        for s_knot in s.tolist():  # linear between the nodes, in plain arithmetic
+            i = min(int(s_knot / spacing), n_nodes - 1)
+            f = (s_knot - i * spacing) / spacing
+            at_knots.append(w[i] + f * (w[i + 1] - w[i]))
+        sides.append(np.array(at_knots))
+    road_width = math.fsum((sides[0][:-1] + sides[1][:-1]).tolist()) / (len(s) - 1)
     half = 0.5 * road_width - DEFAULT_MARGIN
     return Track(name, s, xy, tangents, road_width=road_width, bound_low=-half,
                  bound_high=half, width_left=sides[0], width_right=sides[1]), piece_of_knot
