@@ -47,7 +47,8 @@ def write_gallery(path: Path) -> None:
 def check(n: int) -> int:
     """Generate and gate seeds 0..n-1, print the figures; 1 if any road fails the gate."""
     procedural.generate(procedural.SEED_MAX)  # numba's start-up, outside the timings
-    times, lengths, radii, widths, redrawn, reasons, failed = [], [], [], [], 0, Counter(), []
+    times, lengths, radii, widths, failed = [], [], [], [], []
+    redrawn, reasons, shapes = 0, Counter(), Counter()
     for seed in range(n):
         start = time.perf_counter()
         road = procedural.generate(seed)
@@ -62,6 +63,7 @@ def check(n: int) -> int:
         left, right = track.half_widths(np.linspace(0.0, track.length, 2000))
         widths.append((float((left + right).min()), float((left + right).max()),
                        float(min(left.min(), right.min())), float(max(left.max(), right.max()))))
+        shapes[road.shape] += 1
         redrawn += bool(road.redraws)
         reasons.update(re.sub(r"-?\d+(\.\d+)?", "#", why) for why in road.redraws)
     w = np.array(widths)
@@ -76,7 +78,6 @@ def check(n: int) -> int:
     print(f"{redrawn} seeds redrew, {sum(reasons.values())} draws in all:")
     for why, count in reasons.most_common():
         print(f"  {count:5d}  {why}")
-    shapes = Counter(procedural.generate(seed).shape for seed in range(n))
     print("shapes: " + ", ".join(f"{k} {v}" for k, v in sorted(shapes.items())))
     return 1 if failed else 0
 

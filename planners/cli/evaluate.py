@@ -25,6 +25,7 @@ from pathlib import Path
 from ga_drive_env.friction import parse_patches
 from ga_drive_env.highway.bridge import ELLIPSE_FITS, MAPPINGS, BridgeConfig
 from ga_drive_env.scenarios import SCENARIO_NAMES
+from ga_drive_env.tracks.procedural import SEED_MAX
 from planners.cli.parser import CommandParser
 from planners.errors import ConfigError
 from planners.evaluation.episode import EvalConfig
@@ -80,8 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="patches of other friction along the road, e.g. 200-235=0.3,345-380=0.3 "
                         "(replaces the scenario's patches; ramps of 2 m at each end)")
     p.add_argument("--track", default="urban_lap",
-                   help="urban_lap, procedural:N (the generated urban road of seed N in "
-                        "0..2**31-1) or a centreline file (.csv of x,y [m], .gpx)")
+                   help=f"urban_lap, procedural:N (the generated urban road of seed N in "
+                        f"0..{SEED_MAX}) or a centreline file (.csv of x,y [m], .gpx)")
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--time-limit", type=float,
                    help="episode time limit [s] (default: the env's; racetrack: 300 s)")
