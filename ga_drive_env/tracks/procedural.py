@@ -99,7 +99,7 @@ along the road (a road edge 4 m out each way leaves 4 m between the roads) [m]."
 CLEARANCE_ARC = 40.0
 """Points closer than this along the road are neighbours, not another part of it [m]."""
 MAX_ATTEMPTS = 100
-"""Most draws per seed before giving up (none of seeds 0-999 needs more than a few)."""
+"""Most draws per seed before giving up (seeds 0-999 need at most 2)."""
 
 SHAPES = {  # filled cells, rows from the bottom
     "rectangle": ("#",),
