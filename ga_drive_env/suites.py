@@ -22,10 +22,9 @@ from importlib import resources
 from typing import NamedTuple
 
 from ga_drive_env.scenarios import SCENARIO_NAMES, get_scenario
+from ga_drive_env.tracks.procedural import LAP_MIN, PREFIX, SEED_MAX
 from ga_drive_env.traffic import TrafficConfig
 
-PROCEDURAL_PREFIX = "procedural:"
-"""Track names of procedural roads: ``procedural:<seed>``."""
 SUITE_KINDS = ("procedural", "paper")
 """What a suite holds (see the module docstring)."""
 
@@ -75,8 +74,16 @@ class Suite:
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"{where}: {key} must be an integer >= 0, got {value!r}")
-        if self.kind == "procedural" and self.size < 1:
-            raise ValueError(f"{where}: size must be >= 1, got {self.size!r}")
+        if self.kind == "procedural":
+            if self.size < 1:
+                raise ValueError(f"{where}: size must be >= 1, got {self.size!r}")
+            for key in ("road_seed_start", "scenario_seed_start"):
+                if getattr(self, key) + self.size - 1 > SEED_MAX:
+                    raise ValueError(f"{where}: {key} + size - 1 must be <= {SEED_MAX}, got "
+                                     f"{getattr(self, key) + self.size - 1}")
+            if not 0.0 < self.route_m <= LAP_MIN:
+                raise ValueError(f"{where}: route_m must be in (0, {LAP_MIN:g}] m (the "
+                                 f"shortest procedural lap), got {self.route_m!r}")
 
     @property
     def road_seeds(self) -> range:
@@ -101,7 +108,7 @@ class Suite:
             return SuiteEpisode(self.name, index,
                                 {"scenario": scenario, "v_ref": v_ref, "mu": mu}, 0)
         return SuiteEpisode(self.name, index, {
-            "scenario": "random", "track": f"{PROCEDURAL_PREFIX}{self.road_seeds[index]}",
+            "scenario": "random", "track": f"{PREFIX}{self.road_seeds[index]}",
             "distance": self.route_m, "traffic": self.traffic},
             self.scenario_seeds[index])
 
@@ -166,10 +173,10 @@ def check_disjoint(table) -> None:
 
 def held_out_road(track: str) -> str | None:
     """The held-out suite whose roads include the track name ``track``, else None."""
-    if not isinstance(track, str) or not track.startswith(PROCEDURAL_PREFIX):
+    if not isinstance(track, str) or not track.startswith(PREFIX):
         return None
     try:
-        seed = int(track[len(PROCEDURAL_PREFIX):])
+        seed = int(track[len(PREFIX):])
     except ValueError:
         return None
     for suite in suites().values():
