@@ -139,6 +139,9 @@ class UrbanLapEnv(gym.Env):
         self._scenario_obstacles = as_array(obstacles)
         self._scenario_obstacles.setflags(write=False)
         self._obstacle_labels = [o.label for o in obstacles]
+        self.obstacle_names: tuple[str, ...] = tuple(o.name for o in obstacles)
+        """Names of this env's obstacles (its own, else its scenario's), in the column order
+        of ``info["obstacles"]``."""
         self._ended: str | None = BEFORE_RESET  # why the episode ended; None while it runs
         self.dt = CONTROL_PERIOD
         table = self.track.table()

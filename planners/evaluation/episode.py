@@ -207,10 +207,7 @@ def bridge_spec(policy: str, seed: int, bridge: BridgeConfig) -> EpisodeSpec:
 
 def obstacle_names(env: gym.Env) -> tuple[str, ...]:
     """Names of ``env``'s obstacles in the column order of ``info["obstacles"]``."""
-    base = env.unwrapped
-    if isinstance(base, HighwayBridgeEnv):
-        return base.obstacle_names
-    return tuple(o.name for o in base.scenario.obstacles)
+    return env.unwrapped.obstacle_names
 
 
 def bridge_metrics(result: EpisodeResult, env: HighwayBridgeEnv) -> dict:
