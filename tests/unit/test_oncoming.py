@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 from ga_drive_env import ENV_ID
 from ga_drive_env.kernels.obstacles import IO_S, IO_VS, IO_Y
@@ -55,3 +56,16 @@ def test_episode_names_the_envs_own_obstacles_not_its_scenarios():
     result = run_episode(env, policy, seed=0)
     assert result.obstacle_names == ("parked", "oncoming")
     assert result.obstacles.shape[1] == 2
+
+
+def test_study_times_the_oncoming_car_to_the_parked_car():
+    from scripts.oncoming_study import PARKED_S, MeetingCase
+
+    parked, oncoming = MeetingCase(offset=-2.0, v_oncoming=6.0, v_ref=8.0).obstacles()
+    meet = PARKED_S / 8.0 - 2.0  # the ego would reach the parked car at 7.5 s
+    assert parked.s == PARKED_S and parked.y < 0.0 < oncoming.y and oncoming.v_s == -6.0
+    assert oncoming.s + oncoming.v_s * meet == PARKED_S
+    with pytest.raises(ValueError, match="MeetingCase.offset"):
+        MeetingCase(offset=-8.0, v_oncoming=6.0)
+    with pytest.raises(ValueError, match="v_oncoming"):
+        MeetingCase(offset=0.0, v_oncoming=-6.0)
