@@ -40,6 +40,7 @@ from ga_drive_env.state import IX_VX
 from ga_drive_env.tracks.track import load_track
 from planners.context import PolicyContext
 from planners.evaluation.episode import EpisodeResult, run_episode
+from planners.evaluation.report import markdown_table
 from planners.registry import make_policy
 
 PARKED_S = 60.0
@@ -50,6 +51,13 @@ WAIT_SPEED = 0.5
 """The ego counts as waiting below this speed [m/s]."""
 OUTCOMES = {"lap_complete": "passed", "time_limit": "stalled"}
 """Env terminations renamed for the table (the others keep theirs)."""
+COLUMNS = (("offset_s", "offset [s]", "{:+g}"), ("v_oncoming", "v_onc [m/s]", "{:g}"),
+           ("v_ref", "v_ref [m/s]", "{:g}"), ("outcome", "outcome", "{}"), ("hit", "hit", "{}"),
+           ("min_gap_parked_m", "min gap parked [m]", "{:.2f}"),
+           ("min_gap_oncoming_m", "min gap oncoming [m]", "{:.2f}"),
+           ("min_speed", "min speed [m/s]", "{:.2f}"), ("waiting_s", "waiting [s]", "{:.1f}"),
+           ("time_s", "time [s]", "{:.1f}"))
+"""The table's (key, header, format) columns."""
 FIGURE = Path("docs/figures/oncoming/failure.png")
 """Where the figure of one failure goes by default."""
 
@@ -111,15 +119,7 @@ def summary(case: MeetingCase, result: EpisodeResult) -> dict:
 
 def table(rows: Sequence[dict]) -> str:
     """The rows as a Markdown table."""
-    head = ("| offset [s] | v_onc [m/s] | v_ref [m/s] | outcome | hit | min gap parked [m] "
-            "| min gap oncoming [m] | min speed [m/s] | waiting [s] | time [s] |")
-    lines = [head, "|" + "---|" * head.count(" |")]
-    for r in rows:
-        lines.append(f"| {r['offset_s']:+g} | {r['v_oncoming']:g} | {r['v_ref']:g} "
-                     f"| {r['outcome']} | {r['hit']} | {r['min_gap_parked_m']:.2f} "
-                     f"| {r['min_gap_oncoming_m']:.2f} | {r['min_speed']:.2f} "
-                     f"| {r['waiting_s']:.1f} | {r['time_s']:.1f} |")
-    return "\n".join(lines)
+    return markdown_table(rows, COLUMNS)
 
 
 def write_figure(result: EpisodeResult, path: Path) -> None:
