@@ -248,6 +248,11 @@ class UrbanLapEnv(gym.Env):
         write_friction(self.friction, self.world, 0)
 
     @property
+    def obstacle_names(self) -> tuple[str, ...]:
+        """Names of this episode's obstacles, in the column order of ``info["obstacles"]``."""
+        return tuple(o.name for o in self.obstacles)
+
+    @property
     def mu(self) -> float:
         """Plant friction away from the friction patches [-]."""
         return self.friction.base

@@ -243,10 +243,7 @@ def bridge_spec(policy: str, seed: int, bridge: BridgeConfig) -> EpisodeSpec:
 
 def obstacle_names(env: gym.Env) -> tuple[str, ...]:
     """Names of ``env``'s obstacles in the column order of ``info["obstacles"]``."""
-    base = env.unwrapped
-    if isinstance(base, HighwayBridgeEnv):
-        return base.obstacle_names
-    return tuple(o.name for o in base.obstacles)
+    return env.unwrapped.obstacle_names
 
 
 def layout_columns(base, clearances: np.ndarray, states: np.ndarray) -> dict:
