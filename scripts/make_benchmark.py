@@ -171,7 +171,8 @@ def benchmark_markdown(rows: Sequence[dict], produced: str, figures: Sequence[Pa
         f"({REFERENCE} was not run.)",
         "## Failure categories",
         "A failure on an episode another policy passed is the failing policy's (the layout is "
-        "passable); one no policy passed is marked for a look at the layout.",
+        "passable); one no other policy passed is the first to look at for a layout that the "
+        "feasibility rule let through but no driver could pass.",
         category_table(rows),
         "## Representative failures",
         "The first failure of each policy's most frequent categories, on its own road: the "

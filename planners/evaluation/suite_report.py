@@ -280,14 +280,15 @@ def passed_episodes(rows: Sequence[dict]) -> set[tuple[str, int]]:
 
 
 def failure_table(rows: Sequence[dict]) -> str:
-    """Markdown: every failed episode with its category and its fault.
+    """Markdown: every failed episode with its category and whether another policy passed it.
 
-    An episode some policy passed is feasible: its failures are the failing policy's. An
-    episode no policy passed may still be feasible (the rule of ``ga_drive_env.traffic`` lets
-    it through) but is marked, to be looked at before blaming a planner.
+    An episode some policy passed is feasible: its failures are the failing policy's. One no
+    other policy passed may still be feasible (the rule of ``ga_drive_env.traffic`` lets it
+    through): it is to be looked at before blaming a planner.
     """
     passed = passed_episodes(rows)
-    header = ["suite", "episode", "policy", "road", "layout", "outcome", "category", "fault"]
+    header = ["suite", "episode", "policy", "road", "layout", "outcome", "category",
+              "passed by another policy"]
     lines = []
     for r in rows:
         if outcome(r) == "success":
@@ -295,8 +296,7 @@ def failure_table(rows: Sequence[dict]) -> str:
         episode = int(cell_value(r, "episode"))
         lines.append([r["suite"], str(episode), r["policy"], str(r.get("road", "")),
                       str(r.get("layout", "")), outcome(r), failure_category(r),
-                      "planner (another policy passed it)" if (r["suite"], episode) in passed
-                      else "layout? (no policy passed it)"])
+                      "yes" if (r["suite"], episode) in passed else "no"])
     return _table(header, lines) if lines else "No failures."
 
 
@@ -317,7 +317,8 @@ def suite_summary(rows: Sequence[dict], confidence: float = 0.95, seed: int = 0)
 def category_table(rows: Sequence[dict]) -> str:
     """Markdown: per suite and policy, the failures of each :func:`failure_category`.
 
-    Split by fault: another policy passed the episode, or none did.
+    Split by whether another policy passed the episode (the layout is passable: the failure
+    is the policy's) or none did.
     """
     passed = passed_episodes(rows)
     counts: dict[tuple[str, str, str], list[int]] = {}
@@ -327,7 +328,7 @@ def category_table(rows: Sequence[dict]) -> str:
         key = (r["suite"], r["policy"], failure_category(r))
         tally = counts.setdefault(key, [0, 0])
         tally[0 if (r["suite"], int(cell_value(r, "episode"))) in passed else 1] += 1
-    header = ["suite", "policy", "category", "planner (another policy passed it)",
-              "no policy passed it"]
+    header = ["suite", "policy", "category", "another policy passed it",
+              "no other policy passed it"]
     lines = [[*key, str(a), str(b)] for key, (a, b) in counts.items()]
     return _table(header, lines) if lines else "No failures."
