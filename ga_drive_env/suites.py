@@ -8,9 +8,9 @@ A suite is either
 * ``paper``: the paper's fixed scenarios, each at its reference speeds and frictions, seed 0.
 
 ``urban-train`` and ``urban-test`` are disjoint in their road seeds and in their scenario
-seeds (:func:`check_disjoint`); training never uses a held-out suite's seeds
-(:func:`check_training_track`). A suite's ``version`` changes whenever its episodes do, and
-every row of a suite run records suite and episode.
+seeds (:func:`check_disjoint`); a held-out suite is for evaluation only (training drives the
+urban lap's scenarios, ``planners.training``). A suite's ``version`` changes whenever its
+episodes do, and every row of a suite run records suite and episode.
 """
 
 from __future__ import annotations
@@ -169,28 +169,4 @@ def check_disjoint(table) -> None:
                     raise ValueError(f"suite {held.name!r} is held out but shares {seeds} "
                                      f"[{max(a.start, b.start)}, {min(a.stop, b.stop)}) with "
                                      f"suite {other.name!r}")
-
-
-def held_out_road(track: str) -> str | None:
-    """The held-out suite whose roads include the track name ``track``, else None."""
-    if not isinstance(track, str) or not track.startswith(PREFIX):
-        return None
-    try:
-        seed = int(track[len(PREFIX):])
-    except ValueError:
-        return None
-    for suite in suites().values():
-        if suite.held_out and suite.kind == "procedural" and seed in suite.road_seeds:
-            return suite.name
-    return None
-
-
-def check_training_track(track: str, owner: str = "TrainConfig") -> None:
-    """ValueError when training would drive a held-out suite's road (``urban-test``)."""
-    suite = held_out_road(track)
-    if suite is not None:
-        road = get_suite(suite).road_seeds
-        raise ValueError(f"{owner}.track {track!r} is a road of the held-out suite {suite!r} "
-                         f"(road seeds {road.start}-{road.stop - 1}): training never drives "
-                         "it; choose a road of urban-train")
 

@@ -8,9 +8,7 @@ from ga_drive_env.scenarios import SCENARIO_NAMES, get_scenario
 from ga_drive_env.suites import (
     Suite,
     check_disjoint,
-    check_training_track,
     get_suite,
-    held_out_road,
     suites,
 )
 
@@ -45,13 +43,8 @@ def test_the_paper_suite_is_every_paper_experiment():
     assert all(e.seed == 0 for e in paper.episodes())
 
 
-def test_training_refuses_a_held_out_road_and_bad_requests_name_the_range():
+def test_bad_requests_name_the_range():
     test = get_suite("urban-test")
-    with pytest.raises(ValueError, match="held-out suite 'urban-test'"):
-        check_training_track(f"procedural:{test.road_seed_start + 3}")
-    check_training_track("procedural:3")
-    check_training_track("urban_lap")
-    assert held_out_road("procedural:x") is None
     with pytest.raises(ValueError, match=r"episodes of suite 'urban-test' must be in \[1, 1000\]"):
         test.episodes(1001)
     with pytest.raises(ValueError, match="suite must be one of"):
