@@ -242,6 +242,7 @@ class UrbanLapEnv(gym.Env):
         self.time_limit = self._time_limit(self.v_ref)
         self.obstacles = layout.obstacles
         self._scenario_obstacles = as_array(layout.obstacles)
+        self._scenario_obstacles.setflags(write=False)
         if not own_friction:
             self.friction = layout.friction
         self.world.n_obstacles[0] = len(layout.obstacles)

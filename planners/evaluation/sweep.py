@@ -293,17 +293,14 @@ def _write_report(config: Sweep, results: JobResults, run_dir: Path,
         files = write_top_views(results, config.bridge, run_dir) if options.figures else []
         return files, policy_table(results)
     files = []
-    if config.suite is not None:
-        rows = [r.metrics for r in results]
-        if options.figures:
-            files += write_failure_views(results, run_dir)
-        return files, suite_summary(rows)
-    if options.figures:
-        files += write_figures(results, load_track(config.track), run_dir)
+    rows = [r.metrics for r in results]
+    if options.figures:  # a suite's episodes each have their own road: its failures drawn
+        files += (write_failure_views(results, run_dir) if config.suite is not None else
+                  write_figures(results, load_track(config.track), run_dir))
     if options.video and not results.failures:
         _, frames = record_frames(config.episodes()[0])
         files.append(write_gif(frames, run_dir / "episode.gif", fps=10))
-    return files, markdown_table([r.metrics for r in results])
+    return files, suite_summary(rows) if config.suite is not None else markdown_table(rows)
 
 
 def run_sweep(config: Sweep, options: RunOptions, log: Log) -> SweepOutcome:
