@@ -40,7 +40,8 @@ def _figure(*args, **kwargs):
 
 
 def _label(r: EpisodeResult) -> str:
-    return f"{r.spec.policy} v={r.spec.v_ref:g} mu={r.spec.mu:g}"
+    """Policy, reference speed and friction; a sampled scenario's drawn v_ref (its row's)."""
+    return f"{r.spec.policy} v={r.metrics['v_ref']:.3g} mu={r.spec.mu:g}"
 
 
 def _line_styles(results: Sequence[EpisodeResult], label_of=_label) -> list[tuple[str, str | None]]:
@@ -114,7 +115,8 @@ def _obstacle_labels(result: EpisodeResult) -> list[str]:
     labels = []
     for j, name in enumerate(names):
         v_s, v_y = result.obstacles[0, j, IO_VS], result.obstacles[0, j, IO_VY]
-        motion = "static" if v_s == 0.0 and v_y == 0.0 else f"{np.hypot(v_s, v_y):g} m/s"
+        motion = ("static" if v_s == 0.0 and v_y == 0.0 else
+                  f"{np.hypot(v_s, v_y):.3g} m/s{', oncoming' if v_s < 0.0 else ''}")
         labels.append(f"obstacle {name or j + 1} ({motion})")
     return labels
 
