@@ -11,7 +11,9 @@ installed), and writes the outcome rates with their 95 % intervals, the paired c
 against GA-MPC, the failure categories and top views of representative failures. Rows go
 to docs/benchmark/metrics.csv and metrics.json, the commands and the machine to run.json.
 ``--add`` runs only ``--policy`` (on ``--suite``) and puts its rows in place of the same
-episodes' rows; ``--rebuild`` writes the documents again from docs/benchmark/.
+episodes' rows; ``--rebuild`` writes the documents again from docs/benchmark/ (with
+``--figures``, after drawing the representative failures again). The suites run without
+recording plans; the drawn failures run again with them (and must end as their rows say).
 
 Options are checked before the first episode (exit 2). A run stopped by Ctrl-C (exit 130) or
 with failed episodes (listed, exit 1) writes no documents.
@@ -23,12 +25,19 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
 from ga_drive_env.suites import get_suite
 from planners.errors import ConfigError
-from planners.evaluation.episode import EpisodeResult, EvalConfig, evaluate
+from planners.evaluation.episode import (
+    EpisodeSpec,
+    EvalConfig,
+    episode_label,
+    evaluate,
+    run_spec,
+)
 from planners.evaluation.metrics import SUITE_METRICS
 from planners.evaluation.plots import write_failure_views
 from planners.evaluation.pool import BACKENDS
@@ -83,37 +92,55 @@ def suite_configs(args: argparse.Namespace) -> list[EvalConfig]:
     for suite in args.suite or SUITES:
         n = args.episodes if get_suite(suite).kind == "procedural" else None
         configs.append(EvalConfig(policies=policies, suite=suite, n_episodes=n,
-                                  workers=args.workers))
+                                  workers=args.workers, record_plans=False))
     return configs
 
 
-def representative_failures(results: Sequence[EpisodeResult]) -> list[EpisodeResult]:
-    """Per policy, the first failure of each of its most frequent categories."""
+def representative_failures(rows: Sequence[dict]) -> list[dict]:
+    """Per policy, the row of the first failure of each of its most frequent categories."""
     chosen = []
-    by_policy: dict[str, dict[str, list[EpisodeResult]]] = {}
-    for r in results:
-        if outcome(r.metrics) != "success":
-            by_policy.setdefault(r.spec.policy, {}).setdefault(
-                failure_category(r.metrics), []).append(r)
+    by_policy: dict[str, dict[str, list[dict]]] = {}
+    for r in rows:
+        if outcome(r) != "success":
+            by_policy.setdefault(r["policy"], {}).setdefault(failure_category(r), []).append(r)
     for categories in by_policy.values():
         ranked = sorted(categories.values(), key=len, reverse=True)
         chosen += [group[0] for group in ranked[:FIGURES_PER_POLICY]]
     return chosen
 
 
+def draw_failures(rows: Sequence[dict], policies: Sequence[str], figures: Path) -> None:
+    """Top views of the representative failures of ``policies``, their old ones removed.
+
+    The suites run without recording plans (memory); the drawn episodes run again with them,
+    and must end as their rows say (episodes are seeded).
+
+    Raises:
+        RuntimeError: an episode ran again ended otherwise than its row.
+    """
+    for policy in policies:
+        for old in figures.glob(f"failure_*_{portable(policy)}.png"):
+            old.unlink()
+    again = []
+    for row in representative_failures([r for r in rows if r["policy"] in policies]):
+        episode = get_suite(row["suite"]).episode(int(row["episode"]))
+        result = run_spec(EpisodeSpec.of_suite(row["policy"], episode))
+        if outcome(result.metrics) != outcome(row):
+            raise RuntimeError(f"{episode_label(result.spec)} ran again ended "
+                               f"{outcome(result.metrics)}, its row says {outcome(row)}")
+        again.append(result)
+    write_failure_views(again, figures, limit=len(again))
+
+
 def run_suites(args: argparse.Namespace, configs: Sequence[EvalConfig]
                ) -> tuple[list[dict], dict[str, float]] | int:
-    """Run the suites and draw their representative failures.
+    """Run the suites.
 
     Returns the rows and each suite's wall time [s], or the exit code: 130 interrupted, 1
     failed episodes, 2 Ray could not run them.
     """
     rows: list[dict] = []
     walls: dict[str, float] = {}
-    figures = args.docs / "benchmark" / "figures"
-    for policy in configs[0].policies:  # this run's failures replace the policy's old ones
-        for old in figures.glob(f"failure_*_{portable(policy)}.png"):
-            old.unlink()
     for config in configs:
         start = time.perf_counter()
         try:
@@ -135,9 +162,24 @@ def run_suites(args: argparse.Namespace, configs: Sequence[EvalConfig]
             return 1
         print(f"{config.suite}: {len(results)} episodes in {walls[config.suite]:.0f} s",
               file=sys.stderr)
-        write_failure_views(representative_failures(results), figures, limit=10_000)
         rows += metric_rows(results)
     return rows, walls
+
+
+def coverage(rows: Sequence[dict]) -> str:
+    """How many episodes each policy drove per suite: the common count, and the exceptions."""
+    counts = Counter((r["suite"], r["policy"]) for r in rows)
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    parts = []
+    for suite in dict.fromkeys(r["suite"] for r in rows):
+        common = Counter(counts[suite, p] for p in policies if counts[suite, p]).most_common(1)
+        n = common[0][0]
+        others = [f"{p}: {counts[suite, p] or 'not run'}" for p in policies
+                  if counts[suite, p] != n]
+        parts.append(f"`{suite}` {n} episodes per policy"
+                     + (f" ({', '.join(others)}; a slower solver runs fewer, its interval "
+                        "is wider)" if others else ""))
+    return "; ".join(parts) + "."
 
 
 def benchmark_markdown(rows: Sequence[dict], produced: str, figures: Sequence[Path],
@@ -158,6 +200,7 @@ def benchmark_markdown(rows: Sequence[dict], produced: str, figures: Sequence[Pa
         "`urban-test`, the lap on `paper`) without collision and with the CoG never beyond the "
         "planner's lateral bound; a completed route beyond the bound is *out of bounds*.",
         "## Summary",
+        coverage(rows),
         front_table(rows),
         "## Outcomes",
         "Rates with 95 % Wilson intervals; cost and speed over completed routes, means with "
@@ -193,6 +236,7 @@ def readme_block(rows: Sequence[dict], produced: str) -> str:
         "paired comparison, the failures and their figures are in "
         "[docs/benchmark.md](docs/benchmark.md).",
         front_table(rows),
+        coverage(rows),
         f"Made by {produced}.",
         README_END,
     ])
@@ -215,11 +259,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--readme", type=Path, default=Path("README.md"))
     p.add_argument("--rebuild", action="store_true",
                    help="only rewrite benchmark.md and the README block from docs/benchmark/")
+    p.add_argument("--figures", action="store_true",
+                   help="with --rebuild: draw the representative failures again (runs those "
+                        "episodes only)")
     p.add_argument("--add", action="store_true",
                    help="run only --policy and merge its rows into docs/benchmark/")
     args = p.parse_args(argv)
     if args.add and (args.rebuild or not args.policy):
         p.error("--add needs --policy, and no --rebuild")
+    if args.figures and not args.rebuild:
+        p.error("--figures only applies to --rebuild (a run draws its failures anyway)")
     data_dir = args.docs / "benchmark"
     run_path = data_dir / "run.json"
     if (args.rebuild or args.add) and not run_path.exists():
@@ -227,6 +276,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.rebuild:
         run = json.loads(run_path.read_text())
         rows = read_metrics(data_dir / "metrics.json")
+        if args.figures:
+            draw_failures(rows, list(dict.fromkeys(r["policy"] for r in rows)),
+                          data_dir / "figures")
     else:
         try:
             configs = suite_configs(args)
@@ -253,6 +305,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write_metric_rows(rows, data_dir, SUITE_METRICS)
         run_path.write_text(json.dumps(run, indent=2))
         rows = read_metrics(data_dir / "metrics.json")
+        draw_failures(rows, configs[0].policies, data_dir / "figures")
     order = {name: i for i, name in enumerate(SUITES)}
     rows = sorted(rows, key=lambda r: order[r["suite"]])  # stable: policies keep their order
     figures = sorted((data_dir / "figures").glob("failure_*.png"))
