@@ -170,16 +170,17 @@ def coverage(rows: Sequence[dict]) -> str:
     """How many episodes each policy drove per suite: the common count, and the exceptions."""
     counts = Counter((r["suite"], r["policy"]) for r in rows)
     policies = list(dict.fromkeys(r["policy"] for r in rows))
-    parts = []
+    parts, exceptions = [], False
     for suite in dict.fromkeys(r["suite"] for r in rows):
         common = Counter(counts[suite, p] for p in policies if counts[suite, p]).most_common(1)
         n = common[0][0]
         others = [f"{p}: {counts[suite, p] or 'not run'}" for p in policies
                   if counts[suite, p] != n]
+        exceptions = exceptions or bool(others)
         parts.append(f"`{suite}` {n} episodes per policy"
-                     + (f" ({', '.join(others)}; a slower solver runs fewer, its interval "
-                        "is wider)" if others else ""))
-    return "; ".join(parts) + "."
+                     + (f" ({', '.join(others)})" if others else ""))
+    note = " A slower solver runs fewer episodes, and its interval is wider." if exceptions else ""
+    return "; ".join(parts) + "." + note
 
 
 def benchmark_markdown(rows: Sequence[dict], produced: str, figures: Sequence[Path],
