@@ -41,7 +41,12 @@ from planners.evaluation.episode import (
 from planners.evaluation.metrics import SUITE_METRICS
 from planners.evaluation.plots import write_failure_views
 from planners.evaluation.pool import BACKENDS
-from planners.evaluation.provenance import command_line, machine_line, produced_by, provenance
+from planners.evaluation.provenance import (
+    produced_by,
+    record_options_error,
+    record_run,
+    run_entry,
+)
 from planners.evaluation.report import (
     merge_rows,
     metric_rows,
@@ -266,14 +271,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--add", action="store_true",
                    help="run only --policy and merge its rows into docs/benchmark/")
     args = p.parse_args(argv)
-    if args.add and (args.rebuild or not args.policy):
-        p.error("--add needs --policy, and no --rebuild")
     if args.figures and not args.rebuild:
         p.error("--figures only applies to --rebuild (a run draws its failures anyway)")
     data_dir = args.docs / "benchmark"
     run_path = data_dir / "run.json"
-    if (args.rebuild or args.add) and not run_path.exists():
-        p.error(f"--{'rebuild' if args.rebuild else 'add'} needs a previous run's {run_path}")
+    error = record_options_error(args.rebuild, args.add, args.policy, run_path)
+    if error:
+        p.error(error)
     if args.rebuild:
         run = json.loads(run_path.read_text())
         rows = read_metrics(data_dir / "metrics.json")
@@ -285,8 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             configs = suite_configs(args)
         except (ConfigError, ValueError) as err:
             p.error(str(err))
-        command = {"command": command_line("scripts.make_benchmark", argv),
-                   "machine": machine_line(), "provenance": provenance()}
+        entry = run_entry("scripts.make_benchmark", argv)
         try:
             ran = run_suites(args, configs)
         except KeyboardInterrupt:
@@ -295,16 +298,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(ran, int):
             return ran
         rows, walls = ran
-        command["wall_s"] = {suite: round(wall, 1) for suite, wall in walls.items()}
-        command["policies"] = list(configs[0].policies)
+        entry["wall_s"] = {suite: round(wall, 1) for suite, wall in walls.items()}
+        entry["policies"] = list(configs[0].policies)
         if args.add:
             rows = merge_rows(json.loads((data_dir / "metrics.json").read_text()), rows)
-            run = json.loads(run_path.read_text())
-            run["additions"] = [*run.get("additions", []), command]
-        else:
-            run = command
         write_metric_rows(rows, data_dir, SUITE_METRICS)
-        run_path.write_text(json.dumps(run, indent=2))
+        run = record_run(run_path, entry, args.add)
         rows = read_metrics(data_dir / "metrics.json")
         draw_failures(rows, configs[0].policies, data_dir / "figures")
     order = {name: i for i, name in enumerate(SUITES)}

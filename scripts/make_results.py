@@ -35,7 +35,12 @@ from ga_drive_env.tracks.track import Track
 from planners.evaluation.episode import EvalConfig, evaluate
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
-from planners.evaluation.provenance import command_line, machine_line, produced_by, provenance
+from planners.evaluation.provenance import (
+    produced_by,
+    record_options_error,
+    record_run,
+    run_entry,
+)
 from planners.evaluation.report import (
     comparison_table,
     markdown_table,
@@ -141,14 +146,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--v-ref", nargs="+", type=float,
                    help="with --add: reference speeds [m/s] (default: the paper's)")
     args = p.parse_args(argv)
-    if args.add and (args.rebuild or not args.policy):
-        p.error("--add needs --policy, and no --rebuild")
     if not args.add and (args.scenario or args.v_ref):
         p.error("--scenario and --v-ref only apply to --add")
     data_dir = args.docs / "results"
     run_path = data_dir / "run.json"
-    if (args.rebuild or args.add) and not run_path.exists():
-        p.error(f"--{'rebuild' if args.rebuild else 'add'} needs a previous run's {run_path}")
+    error = record_options_error(args.rebuild, args.add, args.policy, run_path)
+    if error:
+        p.error(error)
     if args.rebuild:
         run = json.loads(run_path.read_text())
         metrics = read_metrics(data_dir / "metrics.json")
@@ -157,8 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             config = sweep_config(args)
         except ValueError as err:
             p.error(str(err))
-        command = {"command": command_line("scripts.make_results", argv),
-                   "machine": machine_line(), "provenance": provenance()}
+        entry = run_entry("scripts.make_results", argv)
         try:
             metrics = run_and_plot(args, config)
         except KeyboardInterrupt:  # outside the sweep (Ray start-up, figures)
@@ -166,13 +169,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 130
         if isinstance(metrics, int):
             return metrics
-        if args.add:
-            run = json.loads(run_path.read_text())
-            run["additions"] = [*run.get("additions", []),
-                                {**command, "policies": list(config.policies)}]
-        else:
-            run = command
-        run_path.write_text(json.dumps(run, indent=2))
+        run = record_run(run_path, {**entry, "policies": list(config.policies)}, args.add)
     policies = list(dict.fromkeys(m["policy"] for m in metrics))
     base = "figures/ga-mpc"
     figures = {

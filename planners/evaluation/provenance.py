@@ -8,6 +8,7 @@ code paths those packages take (docs/reproducibility.md says why each one matter
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import shlex
@@ -15,6 +16,7 @@ import sys
 import time
 from collections.abc import Iterable, Sequence
 from importlib import metadata
+from pathlib import Path
 
 NUMERIC_PACKAGES = ("numpy", "numba", "llvmlite", "scipy", "torch", "stable-baselines3",
                     "gymnasium", "casadi")
@@ -126,3 +128,36 @@ def produced_by(run: dict, machine: bool = True) -> str:
     for added in run.get("additions", []):
         text += f", then {one(added)} (the rows of {', '.join(added['policies'])})"
     return text
+
+
+def run_entry(module: str, argv: Sequence[str] | None) -> dict:
+    """A run record's entry for this process: its command, machine and provenance."""
+    return {"command": command_line(module, argv), "machine": machine_line(),
+            "provenance": provenance()}
+
+
+def record_run(path: Path, entry: dict, add: bool) -> dict:
+    """Write the run record at ``path`` and return it.
+
+    The record is ``entry`` alone, or (``add``) the record already there with ``entry``
+    appended to its ``additions``.
+    """
+    if add:
+        run = json.loads(path.read_text())
+        run["additions"] = [*run.get("additions", []), entry]
+    else:
+        run = entry
+    path.write_text(json.dumps(run, indent=2))
+    return run
+
+
+def record_options_error(rebuild: bool, add: bool, policies, path: Path) -> str | None:
+    """What is wrong with a study's ``--rebuild``/``--add`` options (None: nothing).
+
+    ``--add`` needs policies and no ``--rebuild``; either needs the record at ``path``.
+    """
+    if add and (rebuild or not policies):
+        return "--add needs --policy, and no --rebuild"
+    if (rebuild or add) and not path.exists():
+        return f"--{'rebuild' if rebuild else 'add'} needs a previous run's {path}"
+    return None
