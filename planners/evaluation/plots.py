@@ -6,6 +6,7 @@ fit the scenarios present and saves PNGs.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -41,7 +42,8 @@ def _figure(*args, **kwargs):
 
 def _label(r: EpisodeResult) -> str:
     """Policy, reference speed and friction; a sampled scenario's drawn v_ref (its row's)."""
-    return f"{r.spec.policy} v={r.metrics['v_ref']:.3g} mu={r.spec.mu:g}"
+    v_ref = f"{r.spec.v_ref:g}" if math.isfinite(r.spec.v_ref) else f"{r.metrics['v_ref']:.3g}"
+    return f"{r.spec.policy} v={v_ref} mu={r.spec.mu:g}"
 
 
 def _line_styles(results: Sequence[EpisodeResult], label_of=_label) -> list[tuple[str, str | None]]:
