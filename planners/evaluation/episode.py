@@ -196,7 +196,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, *, spec: EpisodeSpec | 
     metrics = episode_metrics(
         states=states, inputs=inputs, clearances=clearances, plan_times=np.asarray(plan_times),
         stage_costs=np.asarray(stage_costs), termination=info["termination"],
-        v_ref=base.v_ref, dt=base.dt, y_bounds=(base.track.bound_low, base.track.bound_high),
+        v_ref=base.v_ref, dt=base.dt, y_bounds=base.track.bounds(states[:, IX_S]),
         track=base.track.table(), **plant_model(base))
     metrics = {"policy": spec.policy, "scenario": spec.scenario, "track": spec.track,
                "v_ref": base.v_ref if spec.sampled else spec.v_ref, "mu": spec.mu,

@@ -62,8 +62,11 @@ def rms_jerk(accelerations: np.ndarray, dt: float) -> float:
     return rms(np.linalg.norm(jerk, axis=1))
 
 
-def time_beyond(y: np.ndarray, low: float, high: float, dt: float) -> float:
-    """Time [s] with the lateral offset outside [low, high], counting each sample as dt."""
+def time_beyond(y: np.ndarray, low, high, dt: float) -> float:
+    """Time [s] with the lateral offset outside [low, high], counting each sample as dt.
+
+    ``low`` and ``high`` are numbers, or arrays like ``y`` (bounds that vary along the road).
+    """
     y = np.asarray(y)
     return float(np.count_nonzero((y < low) | (y > high)) * dt)
 
@@ -117,14 +120,23 @@ class EpisodeData:
     """Reference speed [m/s]."""
     dt: float
     """Control period [s]."""
-    y_bounds: tuple[float, float]
-    """The planner's lateral bounds (b_yl, b_yh) [m]."""
+    y_bounds: tuple
+    """The planner's lateral bounds (b_yl, b_yh) [m]: numbers, or (T + 1,) arrays at each state
+    (a road of varying width: ``Track.bounds`` at the states' s)."""
     track: object
     """The track table (for the model's accelerations)."""
     vehicle_kernel: object
     """Plant vehicle kernel parameters, with the road's friction away from the patches."""
     friction_breaks: tuple[np.ndarray, np.ndarray] = NO_PATCHES
     """Breakpoints ``(s [m], mu [-])`` of the plant's friction patches (none: uniform)."""
+
+    @property
+    def bounds_after_reset(self) -> tuple[np.ndarray, np.ndarray]:
+        """(b_yl, b_yh) at each state after the reset, (T,) each [m]."""
+        n = len(self.states)
+        low, high = (np.broadcast_to(np.asarray(b, dtype=float), (n,))[1:]
+                     for b in self.y_bounds)
+        return low, high
 
     @property
     def steps(self) -> int:
@@ -200,7 +212,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("max_abs_y_m", "m", "largest abs(y)", "{:.2f}", "max|y| [m]",
            lambda e: float(np.abs(e.states[:, IX_Y]).max())),
     Metric("time_beyond_bound_s", "s", "time outside the planner's lateral bounds", "{:.2f}",
-           "t>1.75 [s]", lambda e: time_beyond(e.states[1:, IX_Y], *e.y_bounds, e.dt)),
+           "t>bound [s]",
+           lambda e: time_beyond(e.states[1:, IX_Y], *e.bounds_after_reset, e.dt)),
     Metric("min_clearance_m", "m", "smallest exact gap to any obstacle, inf without obstacles",
            "{:.2f}", "clear [m]",
            lambda e: float(e.clearances.min()) if e.clearances.size else math.inf),
@@ -255,7 +268,7 @@ SUITE_METRICS: tuple[Metric, ...] = (
 
 def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.ndarray,
                     plan_times: np.ndarray, stage_costs: np.ndarray, termination: str,
-                    v_ref: float, dt: float, y_bounds: tuple[float, float], track,
+                    v_ref: float, dt: float, y_bounds: tuple, track,
                     vehicle_kernel,
                     friction_breaks: tuple[np.ndarray, np.ndarray] = NO_PATCHES,
                     table: Sequence[Metric] = METRICS) -> dict[str, float | bool | str]:
@@ -270,7 +283,7 @@ def episode_metrics(*, states: np.ndarray, inputs: np.ndarray, clearances: np.nd
         termination: why the episode ended.
         v_ref: reference speed [m/s].
         dt: control period [s].
-        y_bounds: the planner's lateral bounds (b_yl, b_yh) [m].
+        y_bounds: the planner's lateral bounds (b_yl, b_yh) [m], numbers or (T + 1,) arrays.
         track: the track table (for the model's accelerations).
         vehicle_kernel: plant vehicle kernel parameters, with the road's friction away from
             the patches (not a planner's nominal car: the comfort columns are the plant's).

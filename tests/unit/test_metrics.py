@@ -156,6 +156,28 @@ def test_episode_metrics_of_a_hand_made_trajectory():
     assert list(m) == computed  # every computed column, in table order
 
 
+def test_time_beyond_the_bound_follows_bounds_that_vary_along_the_road():
+    n = 5
+    states = np.zeros((n, NX))
+    states[:, IX_VX] = 8.0
+    states[:, IX_Y] = [0.0, 1.5, 0.0, -2.5, -2.5]
+    low = np.array([-1.75, -1.75, -1.75, -2.0, -3.0])  # the road widens on the right
+    high = np.array([1.75, 1.25, 1.75, 1.75, 1.75])  # and narrows on the left at state 1
+
+    def beyond(y_bounds):
+        return episode_metrics(
+            states=states, inputs=np.zeros((n - 1, 2)), clearances=np.ones((n, 1)),
+            plan_times=np.zeros(n - 1), stage_costs=np.zeros(n - 1), termination="lap_complete",
+            v_ref=8.0, dt=0.05, y_bounds=y_bounds, track=STRAIGHT,
+            vehicle_kernel=P.kernel())["time_beyond_bound_s"]
+
+    # the local bounds: beyond at state 1 (1.5 > 1.25) and 3 (-2.5 < -2.0), not at 4 (-3.0)
+    assert beyond((low, high)) == pytest.approx(0.10)
+    high[1] = 1.75
+    assert beyond((low, high)) == pytest.approx(0.05)  # state 3 only
+    assert beyond((-1.75, 1.75)) == pytest.approx(0.10)  # the nominal bounds: states 3 and 4
+
+
 def test_collision_is_not_completion():
     states = np.zeros((3, NX))
     states[:, IX_VX] = 5.0

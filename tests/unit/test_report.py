@@ -105,7 +105,7 @@ def test_summary_columns_are_the_documented_ones_in_table_order():
     assert keys == [k for k in METRIC_COLUMNS if k in keys]
     assert [h for _, h, _ in SUMMARY_COLUMNS] == [
         "policy", "scenario", "v_ref", "mu", "seed", "done", "end", "lap [s]", "v mean",
-        "max|y| [m]", "t>1.75 [s]", "clear [m]", "a_y rms", "cost", "plan [ms]"]
+        "max|y| [m]", "t>bound [s]", "clear [m]", "a_y rms", "cost", "plan [ms]"]
 
 
 def test_merge_rows_replaces_the_same_episode_and_appends_new_ones():
