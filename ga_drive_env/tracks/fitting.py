@@ -29,7 +29,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ga_drive_env.kernels import chs
-from ga_drive_env.tracks import smoothing
+from ga_drive_env.tracks import corners, smoothing
+from ga_drive_env.tracks.corners import RoundedCorner
 
 MIN_POINTS = 10
 """Fewest distinct centreline points a fit accepts."""
@@ -70,14 +71,21 @@ class FitReport(NamedTuple):
     """Largest distance of a used point to the centreline [m]."""
     max_residual_s: float
     """Abscissa of the foot of that point [m]."""
+    corners: tuple[RoundedCorner, ...] = ()
+    """Corners of a clean polyline rounded to ``min_radius`` before the fit
+    (:mod:`ga_drive_env.tracks.corners`), in driving order; their points count in the
+    residual."""
 
     def summary(self) -> str:
         """One line for logs."""
+        rounded = "" if not self.corners else (
+            f", {len(self.corners)} corners rounded to {self.corners[0].radius:g} m (points "
+            f"moved up to {max(c.displacement for c in self.corners):.2f} m)")
         return (f"{self.method} fit of {self.n_used}/{self.n_points} points "
                 f"({self.n_outliers} outliers, {self.n_trimmed} trimmed), noise "
                 f"{self.noise:.3f} m, smoothing {self.smoothing:.2f} m, residual rms "
                 f"{self.rms_residual:.3f} m, max {self.max_residual:.3f} m at s = "
-                f"{self.max_residual_s:.1f} m")
+                f"{self.max_residual_s:.1f} m{rounded}")
 
 
 class FitResult(NamedTuple):
@@ -102,7 +110,8 @@ def project(s_knots: np.ndarray, points: np.ndarray, tangents: np.ndarray, xy: n
 
 
 def fit_centreline(xy: np.ndarray, ds: float, smoothing_length: float | None,
-                   max_closing_gap: float = math.inf) -> FitResult:
+                   max_closing_gap: float = math.inf,
+                   min_radius: float = corners.DEFAULT_MIN_RADIUS) -> FitResult:
     """Clean, smooth if needed, fit the paper's CHS and measure the residual.
 
     Args:
@@ -115,10 +124,13 @@ def fit_centreline(xy: np.ndarray, ds: float, smoothing_length: float | None,
             length) [m].
         max_closing_gap: the path must end within this distance of its start (or within 3
             median spacings) [m].
+        min_radius: the corners of clean points (noise at most
+            :data:`corners.CLEAN_NOISE`) tighter than this are rounded to it first
+            (:func:`corners.round_corners`), whatever ``smoothing_length``; 0 leaves them [m].
 
     Raises:
         ValueError: too few distinct points, a path that does not close, a lap needing
-            more than :data:`MAX_KNOTS` knots.
+            more than :data:`MAX_KNOTS` knots, corners that cannot be rounded.
     """
     n_given = len(xy)
     sigma0 = smoothing.noise_sigma(xy)
@@ -139,6 +151,15 @@ def fit_centreline(xy: np.ndarray, ds: float, smoothing_length: float | None,
             f"{gap:.2f} m from where it starts ({pts[0, 0]:.2f}, {pts[0, 1]:.2f}), more than "
             f"max_closing_gap = {max_closing_gap:g} m (and 3 point spacings, {3 * spacing:.2f} "
             f"m); give one closed lap, or raise QualityGate.max_closing_gap to bridge the gap")
+    rounding = None
+    found: tuple[RoundedCorner, ...] = ()  # corners rounded, and where their fillets end
+    ends = [np.zeros((0, 2, 2))]
+    if min_radius > 0.0 and sigma <= corners.CLEAN_NOISE:
+        rounding = corners.round_corners(pts, min_radius)
+        if rounding.corners:
+            pts = rounding.points
+            sigma, spacing = smoothing.noise_sigma(pts), smoothing.median_spacing(pts)
+            found, ends = rounding.corners, [rounding.ends]
     u0, length0 = smoothing.initial_abscissae(pts, sigma)
     check_knot_count(length0, ds)
     direct = smoothing_length == 0.0 or (
@@ -153,16 +174,49 @@ def fit_centreline(xy: np.ndarray, ds: float, smoothing_length: float | None,
     if not direct:
         smooth = smoothing.smooth_closed(pts, ds, sigma, smoothing_length or None, u0, length0)
         outliers, ell = smooth.outliers, smooth.smoothing
-        check_knot_count(float(np.hypot(*np.diff(smooth.samples, axis=0).T).sum()), ds)
-        s_knots, points, tangents = fit_closed_chs(smooth.samples, ds)
-    used = index[~outliers]
+        samples = smooth.samples
+        if min_radius > 0.0:  # the smoothed curve is clean: round what is still too tight
+            rounded_samples = corners.round_corners(samples, min_radius)
+            samples = rounded_samples.points
+            found += rounded_samples.corners
+            ends.append(rounded_samples.ends)
+        check_knot_count(float(np.hypot(*np.diff(samples, axis=0).T).sum()), ds)
+        s_knots, points, tangents = fit_closed_chs(samples, ds)
+    if rounding is not None and rounding.corners:
+        # every given point counts, those a fillet replaced too; outliers map back
+        kept = np.ones(len(index), dtype=bool)
+        kept[rounding.source[outliers & (rounding.source >= 0)]] = False
+        used = index[kept]
+    else:
+        used = index[~outliers]
+    rounded: tuple[RoundedCorner, ...] = ()
+    if found:
+        s_corner, _ = project(s_knots, points, tangents, np.array([(c.x, c.y) for c in found]))
+        s_ends, _ = project(s_knots, points, tangents, np.vstack(ends).reshape(-1, 2))
+        rounded = tuple(sorted(
+            (c._replace(s=float(s), fitted_radius=_smallest_radius(s_knots, points, tangents,
+                                                                   *pair))
+             for c, s, pair in zip(found, s_corner, s_ends.reshape(-1, 2), strict=True)),
+            key=lambda c: c.s))
     s_used, y = project(s_knots, points, tangents, xy[used])
     worst = int(np.argmax(np.abs(y)))
     report = FitReport("direct" if direct else "smoothed", n_given, len(used),
                        int(outliers.sum()), n_trimmed, sigma, ell,
                        float(np.sqrt(np.mean(y * y))), float(abs(y[worst])),
-                       float(s_used[worst]))
+                       float(s_used[worst]), rounded)
     return FitResult(s_knots, points, tangents, report, used, s_used)
+
+
+def _smallest_radius(s_knots: np.ndarray, points: np.ndarray, tangents: np.ndarray,
+                     s_from: float, s_to: float) -> float:
+    """Smallest radius of curvature of a closed CHS from ``s_from`` to ``s_to`` (wrapping) [m]."""
+    span = (s_to - s_from) % float(s_knots[-1])
+    s = s_from + np.linspace(0.0, span, max(int(math.ceil(span / 0.01)), 2))
+    derivatives = np.empty((len(s), 6))
+    chs.evaluate_chs(s_knots, points, tangents, s, derivatives)
+    theta, kappa = np.empty(len(s)), np.empty(len(s))
+    chs.spline_heading_curvature(derivatives, theta, kappa)
+    return float(1.0 / np.abs(kappa).max())
 
 
 def check_knot_count(length: float, ds: float) -> None:

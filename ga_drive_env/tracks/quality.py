@@ -120,4 +120,4 @@ def check_turn_radius(track: Track) -> None:
             f"a turn of radius {1.0 / abs(kappa[worst]):.2f} m at s = {s[worst]:.1f} m "
             f"({x:.2f}, {y:.2f}) is tighter than the road's half width on its inside, "
             f"{inner[worst]:.2f} m: the road edge folds over itself there; fit with a "
-            f"larger ds or smoothing, or pass QualityGate(check_turn_radius=False)")
+            f"larger ds, smoothing or min_radius, or pass QualityGate(check_turn_radius=False)")

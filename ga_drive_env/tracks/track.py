@@ -31,7 +31,7 @@ import numpy as np
 
 from ga_drive_env.kernels import chs
 from ga_drive_env.kernels.chs import wrap_angle
-from ga_drive_env.tracks import fitting, formats, quality
+from ga_drive_env.tracks import corners, fitting, formats, quality
 from ga_drive_env.tracks.fitting import FitReport
 from ga_drive_env.tracks.quality import QualityGate
 
@@ -391,6 +391,7 @@ class Track:
                     road_width: float | None = None, bound_low: float | None = None,
                     bound_high: float | None = None, width_left: np.ndarray | None = None,
                     width_right: np.ndarray | None = None, smoothing: float | None = None,
+                    min_radius: float = corners.DEFAULT_MIN_RADIUS,
                     gate: QualityGate | None = None) -> Track:
         """Fit a closed CHS to centreline points (N, 2) [m] given in driving order.
 
@@ -412,6 +413,10 @@ class Track:
             smoothing: smoothing length [m]: None (default) decides from the points' noise
                 and spacing, 0 fits the points directly (the paper's fit), > 0 smooths
                 them with this length first.
+            min_radius: radius the corners of a clean polyline (OSM, CAD, a resampled
+                centreline: noise under 5 mm) are rounded to before the fit, where they
+                turn tighter than it [m]; default 5, 0 fits the corners as they are. The
+                corners rounded are in ``fit_report.corners``.
             gate: the checks the track must pass; default :class:`QualityGate()`.
 
         Returns:
@@ -425,6 +430,8 @@ class Track:
             raise ValueError(f"ds must be finite and > 0, got {ds}")
         if smoothing is not None and not (math.isfinite(smoothing) and smoothing >= 0.0):
             raise ValueError(f"smoothing must be None or a length >= 0 [m], got {smoothing}")
+        if not (math.isfinite(min_radius) and min_radius >= 0.0):
+            raise ValueError(f"min_radius must be a length >= 0 [m], got {min_radius}")
         xy = _as_points(xy, "xy")
         widths = []
         for label, w in (("width_left", width_left), ("width_right", width_right)):
@@ -441,7 +448,8 @@ class Track:
         bound_low = -half if bound_low is None else bound_low
         bound_high = half if bound_high is None else bound_high
         _check_road(float(road_width), float(bound_low), float(bound_high))
-        fit = fitting.fit_centreline(xy, float(ds), smoothing, gate.max_closing_gap)
+        fit = fitting.fit_centreline(xy, float(ds), smoothing, gate.max_closing_gap,
+                                     float(min_radius))
         quality.check_fit(fit.report, gate)
         knot_w = [None if w is None else fitting.knot_widths(fit.s_used, w[fit.used], fit.s_knots)
                   for w in widths]

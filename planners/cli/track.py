@@ -23,15 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ga_drive_env.tracks import procedural
+from ga_drive_env.tracks import corners, procedural
 from ga_drive_env.tracks.figure import save_fit_figure
 from ga_drive_env.tracks.formats import read_centreline
 from ga_drive_env.tracks.quality import QualityGate
 from ga_drive_env.tracks.track import Track
 from planners.cli.parser import CommandParser
 
-FIT_OPTIONS = ("ds", "smoothing", "road_width", "allow_crossing", "max_residual",
-               "max_closing_gap", "no_radius_check")
+FIT_OPTIONS = ("ds", "smoothing", "min_radius", "road_width", "allow_crossing",
+               "max_residual", "max_closing_gap", "no_radius_check")
 """Argument names of the options that set the fit and its gate (not for ``procedural:N``)."""
 
 
@@ -52,6 +52,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--smoothing", type=_smoothing, default=None,
                         help="'auto' (default), 0 for the paper's direct fit, or a smoothing "
                              "length [m]")
+    parser.add_argument("--min-radius", type=float, default=corners.DEFAULT_MIN_RADIUS,
+                        help="radius a clean polyline's tighter corners are rounded to, 0 to "
+                             "keep them [m]")
     parser.add_argument("--road-width", type=float, default=None, help="nominal road width [m]")
     parser.add_argument("--png", type=Path, default=None, help="figure (default <file>_fit.png)")
     parser.add_argument("--knots", type=Path, default=None, help="also write the knots CSV")
@@ -86,8 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             track = Track.from_file(args.file)
         else:
             kw = {} if args.road_width is None else {"road_width": args.road_width}
-            track = Track.from_file(args.file, ds=args.ds, smoothing=args.smoothing, gate=gate,
-                                    **kw)
+            track = Track.from_file(args.file, ds=args.ds, smoothing=args.smoothing,
+                                    min_radius=args.min_radius, gate=gate, **kw)
     except ValueError as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -102,6 +105,10 @@ def _report(track: Track, points: np.ndarray, png: Path, knots: Path | None,
     print(f"{track.name}: lap {track.length:.2f} m, {track.n_knots} knots")
     if track.fit_report is not None:
         print(f"fit: {track.fit_report.summary()}")
+        for c in track.fit_report.corners:
+            print(f"  corner at s = {c.s:.1f} m ({c.x:.2f}, {c.y:.2f}): turn {c.turn_deg:.0f} "
+                  f"deg, radius {c.original_radius:.2f} m rounded to {c.radius:g} m (fitted "
+                  f"{c.fitted_radius:.2f} m), points moved up to {c.displacement:.2f} m")
     print(f"smallest radius {radius:.2f} m at s = {s_radius:.1f} m")
     left, right = track.half_widths(np.linspace(0.0, track.length, 2000))
     print(f"road: left edge {left.min():.2f}-{left.max():.2f} m, right edge "
