@@ -40,6 +40,9 @@ class QualityGate:
     check_turn_radius: bool = True
     """Require every turn radius to exceed the road's half width on the inside of the turn
     (else the road edge folds over itself and the curvilinear frame is not unique there)."""
+    allow_overlap: bool = False
+    """Accept a road whose parts overlap: its edges cross (a hairpin whose legs run closer
+    than the road is wide, two parts of the road closer than their widths)."""
 
     def __post_init__(self) -> None:
         for name in ("max_closing_gap", "max_residual"):
@@ -68,11 +71,13 @@ def check_fit(report: FitReport, gate: QualityGate) -> None:
 
 
 def check_track(track: Track, gate: QualityGate) -> None:
-    """Raise if the centreline crosses itself or a turn is tighter than the road is wide."""
+    """Raise if the centreline crosses, a turn is tighter than the road or two parts overlap."""
     if not gate.allow_crossing:
         check_crossing(track)
     if gate.check_turn_radius:
         check_turn_radius(track)
+    if not (gate.allow_overlap or gate.allow_crossing):  # a crossing road overlaps, by design
+        check_overlap(track)
 
 
 def check_crossing(track: Track) -> None:
@@ -121,3 +126,52 @@ def check_turn_radius(track: Track) -> None:
             f"({x:.2f}, {y:.2f}) is tighter than the road's half width on its inside, "
             f"{inner[worst]:.2f} m: the road edge folds over itself there; fit with a "
             f"larger ds, smoothing or min_radius, or pass QualityGate(check_turn_radius=False)")
+
+
+def check_overlap(track: Track) -> None:
+    """Raise if the road edges cross: two parts of the road closer than their widths.
+
+    The edges are offset polylines every :data:`CROSSING_SPACING` of s; each must be simple
+    and they must not meet. The error names where (x, y) and the s of both parts: the
+    closest sample of the edge (or of each edge) to the crossing, the second one at least
+    two road widths along the road from the first.
+    """
+    import shapely
+    from shapely.geometry import LinearRing, Polygon
+    from shapely.validation import explain_validity
+
+    n = min(max(int(math.ceil(track.length / CROSSING_SPACING)), 16), 400_000)
+    s = np.arange(n) * (track.length / n)
+    left_w, right_w = track.half_widths(s)
+    edges = {"left": track.to_global(s, left_w), "right": track.to_global(s, -right_w)}
+    apart = 4.0 * float(max(left_w.max(), right_w.max())) + CROSSING_SPACING
+    where = None
+    for side, xy in edges.items():
+        if not shapely.is_simple(LinearRing(xy)):
+            match = re.search(r"\[([-+0-9.eE]+) ([-+0-9.eE]+)\]", explain_validity(Polygon(xy)))
+            if match is None:
+                raise ValueError(f"the road's {side} edge crosses itself: two parts of the road "
+                                 f"are closer than their widths; pass "
+                                 f"QualityGate(allow_overlap=True) to accept it")
+            where = (side, side, float(match.group(1)), float(match.group(2)))
+            break
+    if where is None:
+        meet = LinearRing(edges["left"]).intersection(LinearRing(edges["right"]))
+        if meet.is_empty:
+            return
+        point = meet.representative_point()
+        where = ("left", "right", point.x, point.y)
+    first, second, x, y = where
+    i = int(np.argmin(np.hypot(*(edges[first] - (x, y)).T)))
+    d2 = np.hypot(*(edges[second] - (x, y)).T)
+    if first == second:  # the other part: away along the road from the first
+        along = np.abs((s - s[i] + 0.5 * track.length) % track.length - 0.5 * track.length)
+        d2[along < apart] = np.inf
+    j = int(np.argmin(d2))
+    edge = f"{first} edge" if first == second else "left and right edges"
+    raise ValueError(
+        f"the road overlaps itself at ({x:.2f}, {y:.2f}): its {edge} at s = {s[i]:.1f} m and "
+        f"s = {s[j]:.1f} m cross, so two parts of the road are closer than their widths (a "
+        f"hairpin whose legs run too close, two streets side by side, or a turn tighter than "
+        f"the road's half width where check_turn_radius is lifted); pass "
+        f"QualityGate(allow_overlap=True) to accept it")

@@ -31,7 +31,7 @@ from ga_drive_env.tracks.track import Track
 from planners.cli.parser import CommandParser
 
 FIT_OPTIONS = ("ds", "smoothing", "min_radius", "road_width", "allow_crossing",
-               "max_residual", "max_closing_gap", "no_radius_check")
+               "allow_overlap", "max_residual", "max_closing_gap", "no_radius_check")
 """Argument names of the options that set the fit and its gate (not for ``procedural:N``)."""
 
 
@@ -60,6 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--knots", type=Path, default=None, help="also write the knots CSV")
     parser.add_argument("--allow-crossing", action="store_true",
                         help="accept a centreline that crosses itself (a bridge)")
+    parser.add_argument("--allow-overlap", action="store_true",
+                        help="accept a road whose parts overlap (edges that cross)")
     parser.add_argument("--max-residual", type=float, default=QualityGate.max_residual,
                         help="largest rms residual accepted [m]")
     parser.add_argument("--max-closing-gap", type=float, default=QualityGate.max_closing_gap,
@@ -82,6 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.file = Path(args.file)
         gate = QualityGate(max_closing_gap=args.max_closing_gap, max_residual=args.max_residual,
                            allow_crossing=args.allow_crossing,
+                           allow_overlap=args.allow_overlap,
                            check_turn_radius=not args.no_radius_check)
         line = read_centreline(args.file)
         points = line.xy

@@ -109,8 +109,9 @@ def test_a_road_without_tight_corners_is_fitted_as_before():
 
 def test_noisy_points_are_smoothed_then_the_smoothed_curve_is_rounded(circuit):
     noisy = CIRCUIT + np.random.default_rng(3).normal(0.0, 0.05, CIRCUIT.shape)
-    assert Track.from_points(noisy, min_radius=0.0, gate=QualityGate(
-        check_turn_radius=False)).smallest_radius()[0] < 2.0  # smoothing alone: too tight
+    lifted = QualityGate(check_turn_radius=False, allow_overlap=True)
+    smoothed_only = Track.from_points(noisy, min_radius=0.0, gate=lifted)
+    assert smoothed_only.smallest_radius()[0] < 2.0  # measured 1.14 m: too tight
     track = Track.from_points(noisy)
     assert track.fit_report.method == "smoothed"
     assert len(track.fit_report.corners) == len(circuit.fit_report.corners)
