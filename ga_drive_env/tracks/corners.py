@@ -15,8 +15,11 @@ before and after it, leaving every other point as it is:
 2. **Fillet.** The line into the corner is the chord over ``min_radius / 2`` before its
    first tight point, the line out the chord after its last; the fillet of radius
    ``min_radius`` tangent to both starts ``min_radius * tan(turn / 2)`` before their
-   intersection. The points between where the fillet leaves the polyline's straights are
-   replaced by points on the lines and the arc, at the polyline's median spacing.
+   intersection; its curvature ramps up to ``1 / min_radius`` and back (:func:`_fillet`).
+   The points between where the fillet leaves the polyline's straights are replaced by
+   points on the lines and the fillet, at the polyline's median spacing. Two corners whose
+   fillets would overlap (an intersection digitised as a few kinks) are one corner, from
+   the first's line in to the second's line out.
 
 The fit rounds clean points (noise per axis at most :data:`CLEAN_NOISE`) before anything
 else, and a survey's points after smoothing them (:mod:`ga_drive_env.tracks.smoothing`: the
@@ -46,6 +49,9 @@ LINE_CHORDS = 2.0
 """The lines into and out of a corner are chords of this many detection chords [-]."""
 TABLE_STEP = 0.005
 """Step of the integration of a fillet's heading into points [m]."""
+MIN_TURN_DEG = 20.0
+"""Smallest turn of a corner a fillet rounds: below, its lines are near parallel (an S-bend,
+a jog) [deg]."""
 MAX_TURN_DEG = 170.0
 """Largest turn of one corner that a fillet tangent to its two lines can round [deg]."""
 
@@ -94,8 +100,9 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
         min_radius: fillet radius [m], > 0.
 
     Raises:
-        ValueError: a corner turning by more than :data:`MAX_TURN_DEG`, or two corners too
-            close together to fit their fillets, naming where and the option to change.
+        ValueError: a corner turning by less than :data:`MIN_TURN_DEG` or more than
+            :data:`MAX_TURN_DEG`, or two corners too close together to fit their fillets
+            that do not make one such corner, naming where and the option to change.
     """
     n = len(xy)
     closed = np.vstack((xy, xy[:1]))
@@ -117,39 +124,36 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
     edges = np.diff(np.concatenate(([0], flags.astype(np.int8), [0])))
     runs = list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
     spacing = float(np.median(np.diff(arc)))
-    pieces = []  # (s_from, s_to, new points, corner) in the rolled order's arc length
     s_rolled = np.mod(arc[order] - arc[first], length)
-    for a, b in runs:
-        s_a, s_b = s_rolled[a], s_rolled[b]
+
+    def fillet_of(a: int, b: int) -> _Piece:
+        """The fillet replacing tight points a..b (indices in the rolled order)."""
         p_a, p_b = xy[order[a]], xy[order[b]]
         u_in = _unit(p_a - at(arc[order[a]] - LINE_CHORDS * chord)[0])
         u_out = _unit(at(arc[order[b]] + LINE_CHORDS * chord)[0] - p_b)
-        turn = math.atan2(u_in[0] * u_out[1] - u_in[1] * u_out[0], float(u_in @ u_out))
-        where = f"the corner at ({p_a[0]:.2f}, {p_a[1]:.2f})"
-        if abs(math.degrees(turn)) > MAX_TURN_DEG:
-            raise ValueError(
-                f"{where} turns by {math.degrees(turn):.0f} degrees, more than a fillet "
-                f"tangent to the lines before and after it can round ({MAX_TURN_DEG:g}); "
-                f"pass smoothing > 0, or min_radius=0 to fit the points as they are")
-        # the corner's vertex: where the line in meets the line out
         cross = u_in[0] * u_out[1] - u_in[1] * u_out[0]
+        turn = math.atan2(cross, float(u_in @ u_out))
+        if not MIN_TURN_DEG <= abs(math.degrees(turn)) <= MAX_TURN_DEG:
+            return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
+        # the corner's vertex: where the line in meets the line out
         gap = p_b - p_a
-        t_in = (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross if abs(cross) > 1e-12 else 0.0
-        vertex = p_a + t_in * u_in
+        vertex = p_a + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
         fillet = _fillet(turn, min_radius)
         tangent = fillet[2]
-        d_in = float((vertex - p_a) @ u_in)
-        d_out = float((p_b - vertex) @ u_out)
-        s_from = s_a - max(tangent - d_in, 0.0)
-        s_to = s_b + max(tangent - d_out, 0.0)
-        start = at(arc[first] + s_from)[0]
-        end = at(arc[first] + s_to)[0]
-        path = _fillet_path(start, vertex - tangent * u_in, vertex + tangent * u_out, end,
-                            u_in, fillet, spacing)
+        s_from = s_rolled[a] - max(tangent - float((vertex - p_a) @ u_in), 0.0)
+        s_to = s_rolled[b] + max(tangent - float((p_b - vertex) @ u_out), 0.0)
+        t_in, t_out = vertex - tangent * u_in, vertex + tangent * u_out
+        ends = at(arc[first] + np.array([s_from, s_to]))
+        # where the polyline bends before the corner, its point at s_from can lie past the
+        # fillet's start along the line in: step back so that the path goes forward
+        s_from -= max(float((ends[0] - t_in) @ u_in), -spacing) + spacing
+        s_to += max(float((t_out - ends[1]) @ u_out), -spacing) + spacing
+        ends = at(arc[first] + np.array([s_from, s_to]))
+        lines = (ends[0], t_in, t_out, ends[1], u_in, fillet)
+        path = _fillet_path(*lines, spacing)
         inside = (s_rolled > s_from) & (s_rolled < s_to)
         replaced = xy[order[inside]]
-        dense = _fillet_path(start, vertex - tangent * u_in, vertex + tangent * u_out, end,
-                             u_in, fillet, 0.01)
+        dense = _fillet_path(*lines, 0.01)
         dist = np.sqrt(((replaced[:, None, :] - dense[None, :, :]) ** 2).sum(axis=2)).min(1)
         worst = int(np.argmax(dist))
         idx = np.arange(a, b + 1)
@@ -158,12 +162,31 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
         corner = RoundedCorner(float(s_rolled[inside][worst]), float(replaced[worst, 0]),
                                float(replaced[worst, 1]), math.degrees(turn), float(original),
                                float(min_radius), math.nan, float(dist[worst]))
-        if pieces and s_from <= pieces[-1][1] or s_from <= 0.0 or s_to >= length:
-            raise _too_close(pieces[-1][3] if pieces else corner, corner, min_radius)
-        pieces.append((s_from, s_to, path, corner, (start, end)))
+        return _Piece(a, turn, s_from, s_to, path, corner, ends)
+
+    pieces: list[_Piece] = []
+    for a, b in runs:
+        piece = fillet_of(a, b)
+        if piece.corner is None:
+            p = xy[order[a]]
+            raise ValueError(
+                f"the corner at ({p[0]:.2f}, {p[1]:.2f}) turns by {math.degrees(piece.turn):.0f} "
+                f"degrees, which no fillet tangent to the lines before and after it rounds "
+                f"(it must turn by {MIN_TURN_DEG:g}-{MAX_TURN_DEG:g}: an S-bend or a "
+                f"U-turn tighter than min_radius = {min_radius:g} m); pass smoothing > 0, a "
+                f"smaller min_radius, or min_radius=0 to fit the points as they are")
+        while pieces and piece.s_from <= pieces[-1].s_to:  # fillets overlap: one corner
+            merged = fillet_of(pieces[-1].start, b)
+            if merged.corner is None:
+                raise _too_close(pieces[-1].corner, piece.corner, min_radius)
+            pieces.pop()
+            piece = merged
+        if piece.s_from <= 0.0 or piece.s_to >= length:
+            raise _too_close(piece.corner, piece.corner, min_radius)
+        pieces.append(piece)
     out_points, out_source = [], []
     k = 0
-    for s_from, s_to, path, *_ in pieces:
+    for _, _, s_from, s_to, path, _, _ in pieces:
         keep = np.arange(k, n)[s_rolled[k:] <= s_from]
         out_points += [xy[order[keep]], path]
         out_source += [order[keep], np.full(len(path), -1)]
@@ -173,10 +196,30 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
     points, source = np.vstack(out_points), np.concatenate(out_source)
     # start where the given points start, or at the first point kept after it
     shift = int(np.argmin(np.where(source >= 0, source, n)))
-    pieces.sort(key=lambda piece: (piece[3].s + arc[first]) % length)
-    corners = tuple(c._replace(s=float((c.s + arc[first]) % length)) for *_, c, _ in pieces)
+    pieces.sort(key=lambda piece: (piece.corner.s + arc[first]) % length)
+    corners = tuple(p.corner._replace(s=float((p.corner.s + arc[first]) % length))
+                    for p in pieces)
     return Rounding(np.roll(points, -shift, axis=0), np.roll(source, -shift), corners,
-                    np.array([ends for *_, ends in pieces]))
+                    np.array([p.ends for p in pieces]))
+
+
+class _Piece(NamedTuple):
+    """A fillet of :func:`round_corners`, in the rolled order's arc length."""
+
+    start: int
+    """Index of its first tight point in the rolled order."""
+    turn: float
+    """Turn between the lines in and out [rad]."""
+    s_from: float
+    """Where the fillet's path leaves the polyline [m]."""
+    s_to: float
+    """Where it rejoins it [m]."""
+    path: np.ndarray
+    """(M, 2) the points replacing those between [m]."""
+    corner: RoundedCorner | None
+    """None if the turn is outside [MIN_TURN_DEG, MAX_TURN_DEG] (and the rest is empty)."""
+    ends: np.ndarray
+    """(2, 2) the points at s_from and s_to [m]."""
 
 
 def _middle_of_longest_straight(tight: np.ndarray) -> int:
