@@ -33,6 +33,7 @@ EXTRAS = {
     "highway": Extra(("highway_env",), "pip install 'ga-drive[highway]'"),
     "nmpc": Extra(("casadi",), "pip install 'ga-drive[nmpc]'"),
     "tracks": Extra(("gpxpy",), "pip install 'ga-drive[tracks]'"),
+    "osm": Extra(("osmium",), "pip install 'ga-drive[osm]'"),
     "video": Extra(("imageio", "PIL", "moviepy"), "pip install 'ga-drive[video]'"),
 }
 """The optional extras by name. ``pip install 'ga-drive[X]'`` also adds an extra to a checkout

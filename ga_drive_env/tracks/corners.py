@@ -54,6 +54,9 @@ MIN_TURN_DEG = 20.0
 a jog) [deg]."""
 MAX_TURN_DEG = 170.0
 """Largest turn of one corner that a fillet tangent to its two lines can round [deg]."""
+MAX_JOIN_DEG = 30.0
+"""Largest kink where a fillet's path joins the polyline: more, and the polyline is not
+straight along the fillet's lines (the streets bend into the corner) [deg]."""
 
 
 class RoundedCorner(NamedTuple):
@@ -149,6 +152,9 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
         s_from -= max(float((ends[0] - t_in) @ u_in), -spacing) + spacing
         s_to += max(float((t_out - ends[1]) @ u_out), -spacing) + spacing
         ends = at(arc[first] + np.array([s_from, s_to]))
+        if min(float(_unit(t_in - ends[0]) @ u_in), float(_unit(ends[1] - t_out) @ u_out)) < \
+                math.cos(math.radians(MAX_JOIN_DEG)):
+            return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
         lines = (ends[0], t_in, t_out, ends[1], u_in, fillet)
         path = _fillet_path(*lines, spacing)
         inside = (s_rolled > s_from) & (s_rolled < s_to)
@@ -172,9 +178,10 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
             raise ValueError(
                 f"the corner at ({p[0]:.2f}, {p[1]:.2f}) turns by {math.degrees(piece.turn):.0f} "
                 f"degrees, which no fillet tangent to the lines before and after it rounds "
-                f"(it must turn by {MIN_TURN_DEG:g}-{MAX_TURN_DEG:g}: an S-bend or a "
-                f"U-turn tighter than min_radius = {min_radius:g} m); pass smoothing > 0, a "
-                f"smaller min_radius, or min_radius=0 to fit the points as they are")
+                f"(it must turn by {MIN_TURN_DEG:g}-{MAX_TURN_DEG:g}, and the polyline run "
+                f"straight along them: an S-bend, a U-turn, or a bend into the corner, tighter "
+                f"than min_radius = {min_radius:g} m); pass smoothing > 0, a smaller "
+                f"min_radius, or min_radius=0 to fit the points as they are")
         while pieces and piece.s_from <= pieces[-1].s_to:  # fillets overlap: one corner
             merged = fillet_of(pieces[-1].start, b)
             if merged.corner is None:
@@ -217,7 +224,8 @@ class _Piece(NamedTuple):
     path: np.ndarray
     """(M, 2) the points replacing those between [m]."""
     corner: RoundedCorner | None
-    """None if the turn is outside [MIN_TURN_DEG, MAX_TURN_DEG] (and the rest is empty)."""
+    """None if the turn is outside [MIN_TURN_DEG, MAX_TURN_DEG] or the path would join the
+    polyline with a kink over MAX_JOIN_DEG (and the rest is empty)."""
     ends: np.ndarray
     """(2, 2) the points at s_from and s_to [m]."""
 

@@ -107,20 +107,25 @@ def suffixes_text() -> str:
     return f"{', '.join(first)} or {last}" if first else last
 
 
-def local_tangent_plane(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+def local_tangent_plane(lat_deg: np.ndarray, lon_deg: np.ndarray,
+                        origin_deg: tuple[float, float] | None = None) -> np.ndarray:
     """East and north (N, 2) [m] of geodetic points on the WGS84 tangent plane at their centroid.
 
     Geodetic -> Earth-centred (ECEF) on the ellipsoid -> east-north-up about the point of
-    the ellipsoid below the points' ECEF centroid; the up component is dropped.
+    the ellipsoid below the points' ECEF centroid, or about ``origin_deg`` (lat, lon) if
+    given; the up component is dropped.
     """
     lat, lon = np.radians(lat_deg), np.radians(lon_deg)
     if not ((np.abs(lat_deg) <= 90.0).all() and (np.abs(lon_deg) <= 360.0).all()):
         raise ValueError("latitudes must be in [-90, 90] and longitudes in [-360, 360] degrees")
     ecef = _ecef(lat, lon)
-    cx, cy, cz = ecef.mean(axis=0)
-    e2 = WGS84_F * (2.0 - WGS84_F)
-    lon0 = math.atan2(cy, cx)
-    lat0 = math.atan2(cz, (1.0 - e2) * math.hypot(cx, cy))
+    if origin_deg is None:
+        cx, cy, cz = ecef.mean(axis=0)
+        e2 = WGS84_F * (2.0 - WGS84_F)
+        lon0 = math.atan2(cy, cx)
+        lat0 = math.atan2(cz, (1.0 - e2) * math.hypot(cx, cy))
+    else:
+        lat0, lon0 = math.radians(origin_deg[0]), math.radians(origin_deg[1])
     origin = _ecef(np.array([lat0]), np.array([lon0]))[0]
     d = ecef - origin
     east = -math.sin(lon0) * d[:, 0] + math.cos(lon0) * d[:, 1]

@@ -550,12 +550,15 @@ def is_urban_lap(track: Track) -> bool:
 
 
 def load_track(spec: str | os.PathLike | Track) -> Track:
-    """The track a spec names: ``"urban_lap"``, ``"procedural:<seed>"``, a file, or a Track.
+    """The track a spec names: ``"urban_lap"``, ``"procedural:<seed>"``, ``"osm:..."``, a file.
 
-    ``"procedural:<seed>"`` is :func:`ga_drive_env.tracks.procedural.procedural_track`, a
-    file is read by :meth:`Track.from_file`.
+    A Track is returned as it is. ``"procedural:<seed>"`` is
+    :func:`ga_drive_env.tracks.procedural.procedural_track`,
+    ``"osm:PATH@LAT,LON"`` the block of an OpenStreetMap extract at that point
+    (:func:`ga_drive_env.tracks.osm.block_track`; PATH may name a file shipped in
+    ``ga_drive_env/data/osm/``), a file is read by :meth:`Track.from_file`.
     """
-    from ga_drive_env.tracks import procedural  # it builds on Track
+    from ga_drive_env.tracks import osm, procedural  # they build on Track
 
     if isinstance(spec, Track):
         return spec
@@ -563,11 +566,14 @@ def load_track(spec: str | os.PathLike | Track) -> Track:
         return Track.urban_lap()
     if isinstance(spec, str) and (seed := procedural.seed_of(spec)) is not None:
         return procedural.procedural_track(seed)
+    if isinstance(spec, str) and (block := osm.parse_spec(spec)) is not None:
+        return osm.block_track(*block)
     if isinstance(spec, (str, os.PathLike)) and Path(spec).suffix.lower() in formats.suffixes() \
             and Path(spec).is_file():
         return Track.from_file(spec)
     raise ValueError(f"track must be 'urban_lap', '{procedural.PREFIX}N' (N a seed in [0, "
-                     f"{procedural.SEED_MAX}]), the path of an existing "
+                     f"{procedural.SEED_MAX}]), '{osm.PREFIX}PATH@LAT,LON', the path of an "
+                     f"existing "
                      f"{formats.suffixes_text()} file or a Track, got {spec!r}")
 
 

@@ -4,13 +4,16 @@ ga-drive-track lap.csv                   # x,y | lat,lon | x_m,y_m,w_tr_right_m,
 ga-drive-track ride.gpx --png ride.png   # GPX track (needs ga-drive[tracks])
 ga-drive-track lap.csv --knots knots.csv # also write the knots, to load as a track
 ga-drive-track procedural:17             # a generated urban road (procedural-17.png)
+ga-drive-track osm helsinki.osm --at 60.1665,24.9397   # an OSM city block (needs ga-drive[osm])
 
 Prints the lap length, the fit's residual and the smallest radius, and draws the fit over
 the points (PNG, ``<file>_fit.png`` by default). A file that fails the quality gate prints
 the error and exits with 2; ``--allow-crossing``, ``--max-residual``, ``--max-closing-gap``
 and ``--no-radius-check`` lift its checks. ``procedural:N`` draws the generated road of seed
 N over its analytic centreline (``procedural-N.png``); it is not fitted, so the fit's
-options do not apply to it.
+options do not apply to it. ``osm PATH --at LAT,LON`` fits the block of an OpenStreetMap
+extract at that point (docs/design.md §2.7; PATH may name a shipped extract) and draws it
+over the block's streets (``osm-LAT,LON.png``).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ga_drive_env.tracks import corners, procedural
+from ga_drive_env.tracks import corners, osm, procedural
 from ga_drive_env.tracks.figure import save_fit_figure
 from ga_drive_env.tracks.formats import read_centreline
 from ga_drive_env.tracks.quality import QualityGate
@@ -44,8 +47,33 @@ def _smoothing(text: str) -> float | None:
     return value
 
 
+def _osm_main(argv: Sequence[str]) -> int:
+    """``ga-drive-track osm PATH --at LAT,LON``: the block's track, its figures and figure."""
+    parser = CommandParser(prog="ga-drive-track osm", description=__doc__)
+    parser.add_argument("path", help="OSM extract (.osm.pbf or .osm), or a shipped one's name")
+    parser.add_argument("--at", required=True, help="LAT,LON of a point in (or near) the block")
+    parser.add_argument("--min-radius", type=float, default=None,
+                        help=f"corner radius [m] (default {osm.MIN_RADIUS:g}, reduced if "
+                             f"the block needs)")
+    parser.add_argument("--png", type=Path, default=None, help="figure (default osm-LAT,LON.png)")
+    parser.add_argument("--knots", type=Path, default=None, help="also write the knots CSV")
+    args = parser.parse_args(argv)
+    try:
+        path, lat, lon = osm.parse_spec(f"{osm.PREFIX}{args.path}@{args.at}")
+        track = osm.block_track(path, lat, lon, min_radius=args.min_radius)
+        points = osm.find_block(osm.resolve(path), lat, lon).xy
+    except (ValueError, ModuleNotFoundError) as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
+    return _report(track, points, args.png or Path(f"osm-{lat},{lon}.png"), args.knots,
+                   f"block of {Path(path).name} at {lat},{lon}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Fit the file, print its figures, write the figure (and the knots); 2 on a bad track."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["osm"]:
+        return _osm_main(argv[1:])
     parser = CommandParser(prog="ga-drive-track", description=__doc__)
     parser.add_argument("file", help="centreline file (.csv or .gpx), or procedural:N")
     parser.add_argument("--ds", type=float, default=4.0, help="knot spacing [m]")
