@@ -158,6 +158,8 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
         lines = (ends[0], t_in, t_out, ends[1], u_in, fillet)
         path = _fillet_path(*lines, spacing)
         inside = (s_rolled > s_from) & (s_rolled < s_to)
+        if not inside.any():  # the fillet starts and ends on its tight points
+            inside[a:b + 1] = True
         replaced = xy[order[inside]]
         dense = _fillet_path(*lines, 0.01)
         dist = np.sqrt(((replaced[:, None, :] - dense[None, :, :]) ** 2).sum(axis=2)).min(1)
@@ -189,7 +191,12 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
             pieces.pop()
             piece = merged
         if piece.s_from <= 0.0 or piece.s_to >= length:
-            raise _too_close(piece.corner, piece.corner, min_radius)
+            c = piece.corner
+            raise ValueError(
+                f"the fillet of the corner at ({c.x:.2f}, {c.y:.2f}) for min_radius = "
+                f"{min_radius:g} m would reach past the middle of the polyline's longest "
+                f"straight; pass a smaller min_radius, or min_radius=0 to fit the points as "
+                f"they are")
         pieces.append(piece)
     out_points, out_source = [], []
     k = 0
