@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ga_drive_env.tracks.formats import local_tangent_plane
+from ga_drive_env.tracks.formats import WGS84_A, WGS84_F, local_tangent_plane
 from ga_drive_env.tracks.quality import QualityGate
 from ga_drive_env.tracks.track import Track
 
@@ -138,23 +138,10 @@ def find_block(path: str | os.PathLike, lat: float, lon: float) -> Block:
             point farther than :data:`MAX_BLOCK_DISTANCE` from every block.
     """
     import shapely
-    from shapely.geometry import LineString, Point
+    from shapely.geometry import Point
     from shapely.geometry.polygon import orient
 
-    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-        raise ValueError(f"the point must be lat in [-90, 90], lon in [-180, 180] degrees, got "
-                         f"{lat!r}, {lon!r}")
-    ways = read_ways(path)
-    if not ways:
-        raise ValueError(f"{path}: the extract has no drivable streets (highway = "
-                         f"{', '.join(STREET_WIDTHS)})")
-    lines = []
-    for way in ways:
-        ll = np.array(way.lat_lon)
-        lines.append(LineString(local_tangent_plane(ll[:, 0], ll[:, 1], (lat, lon))))
-    faces = list(shapely.polygonize(shapely.get_parts(shapely.unary_union(lines))).geoms)
-    if not faces:
-        raise ValueError(f"{path}: its {len(ways)} drivable streets bound no block")
+    ways, lines, faces = _faces(path, lat, lon)
     here = Point(0.0, 0.0)
     distances = np.array([face.distance(here) for face in faces])
     k = int(np.argmin(distances))
@@ -168,6 +155,69 @@ def find_block(path: str | os.PathLike, lat: float, lon: float) -> Block:
     nearest = tree.query_nearest(shapely.points(xy), all_matches=False)[1]
     widths = np.array([street_width(ways[i].tags) for i in nearest])
     return Block(xy, widths, float(distances[k]))
+
+
+def _faces(path: str | os.PathLike, lat: float, lon: float) -> tuple[list[Way], list, list]:
+    """The drivable ways, their lines and the blocks they bound, on the plane at (lat, lon)."""
+    import shapely
+    from shapely.geometry import LineString
+
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise ValueError(f"the point must be lat in [-90, 90], lon in [-180, 180] degrees, got "
+                         f"{lat!r}, {lon!r}")
+    ways = read_ways(path)
+    if not ways:
+        raise ValueError(f"{path}: the extract has no drivable streets (highway = "
+                         f"{', '.join(STREET_WIDTHS)})")
+    lines = [LineString(local_tangent_plane(*np.array(way.lat_lon).T, (lat, lon)))
+             for way in ways]
+    faces = list(shapely.polygonize(shapely.get_parts(shapely.unary_union(lines))).geoms)
+    if not faces:
+        raise ValueError(f"{path}: its {len(ways)} drivable streets bound no block")
+    return ways, lines, faces
+
+
+class BlockInfo(NamedTuple):
+    """A block of :func:`list_blocks`."""
+
+    lat: float
+    """Latitude of a point well inside it [deg]."""
+    lon: float
+    """Its longitude [deg]."""
+    perimeter: float
+    """Length of its boundary, before its corners are rounded [m]."""
+    area: float
+    """[m^2]."""
+
+
+def list_blocks(path: str | os.PathLike, bbox: tuple[float, float, float, float]
+                ) -> list[BlockInfo]:
+    """The blocks whose inner point lies in ``bbox`` (south, west, north, east [deg]).
+
+    Listed north to south, then west to east; each point picks its block for
+    :func:`block_track`. The point is shapely's representative point, taken back to
+    latitude and longitude by the plane's radii of curvature at the box's centre (a
+    centimetre off at 300 m: well inside a block).
+    """
+    south, west, north, east = bbox
+    if not (south < north and west < east):
+        raise ValueError(f"the box must be SOUTH,WEST,NORTH,EAST with south < north and west < "
+                         f"east [deg], got {bbox}")
+    lat0, lon0 = 0.5 * (south + north), 0.5 * (west + east)
+    _, _, faces = _faces(path, lat0, lon0)
+    e2 = WGS84_F * (2.0 - WGS84_F)
+    sin0 = math.sin(math.radians(lat0))
+    prime = WGS84_A / math.sqrt(1.0 - e2 * sin0**2)  # radius of curvature east-west
+    meridian = prime * (1.0 - e2) / (1.0 - e2 * sin0**2)  # and north-south
+    blocks = []
+    for face in faces:
+        inner = face.representative_point()
+        lat = lat0 + math.degrees(inner.y / meridian)
+        lon = lon0 + math.degrees(inner.x / (prime * math.cos(math.radians(lat0))))
+        if south <= lat <= north and west <= lon <= east:
+            blocks.append(BlockInfo(round(lat, 6), round(lon, 6), face.exterior.length,
+                                    face.area))
+    return sorted(blocks, key=lambda b: (-b.lat, b.lon))
 
 
 def _resample_from_longest_side(ring: np.ndarray) -> np.ndarray:

@@ -51,7 +51,10 @@ def _osm_main(argv: Sequence[str]) -> int:
     """``ga-drive-track osm PATH --at LAT,LON``: the block's track, its figures and figure."""
     parser = CommandParser(prog="ga-drive-track osm", description=__doc__)
     parser.add_argument("path", help="OSM extract (.osm.pbf or .osm), or a shipped one's name")
-    parser.add_argument("--at", required=True, help="LAT,LON of a point in (or near) the block")
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--at", help="LAT,LON of a point in (or near) the block")
+    where.add_argument("--list-blocks", metavar="S,W,N,E",
+                       help="list the blocks in this box (a point in each, perimeter, area)")
     parser.add_argument("--min-radius", type=float, default=None,
                         help=f"corner radius [m] (default {osm.MIN_RADIUS:g}, reduced if "
                              f"the block needs)")
@@ -59,6 +62,16 @@ def _osm_main(argv: Sequence[str]) -> int:
     parser.add_argument("--knots", type=Path, default=None, help="also write the knots CSV")
     args = parser.parse_args(argv)
     try:
+        if args.list_blocks is not None:
+            box = [float(v) for v in args.list_blocks.split(",")]
+            if len(box) != 4:
+                raise ValueError(f"--list-blocks must be S,W,N,E, got {args.list_blocks!r}")
+            blocks = osm.list_blocks(osm.resolve(args.path), tuple(box))
+            for k, b in enumerate(blocks):
+                print(f"{k:3d}  --at {b.lat:.6f},{b.lon:.6f}  perimeter {b.perimeter:7.1f} m  "
+                      f"area {b.area:8.0f} m2")
+            print(f"{len(blocks)} blocks")
+            return 0
         path, lat, lon = osm.parse_spec(f"{osm.PREFIX}{args.path}@{args.at}")
         track = osm.block_track(path, lat, lon, min_radius=args.min_radius)
         points = osm.find_block(osm.resolve(path), lat, lon).xy

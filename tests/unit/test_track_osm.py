@@ -134,3 +134,30 @@ def test_a_block_loads_through_gym_make():
     env.reset(seed=0)
     assert env.unwrapped.track.length == pytest.approx(477.8, abs=0.1)
     env.close()
+
+
+BOX = (60.1660, 24.9380, 60.1720, 24.9480)
+"""The box the extract was cut to (scripts/cut_osm_extract.py)."""
+
+
+def test_list_blocks_gives_a_point_inside_each_block():
+    import shapely
+
+    blocks = osm.list_blocks(EXTRACT, BOX)
+    assert len(blocks) == 12
+    assert [(-b.lat, b.lon) for b in blocks] == sorted((-b.lat, b.lon) for b in blocks)
+    for b in blocks[:4]:
+        found = osm.find_block(EXTRACT, b.lat, b.lon)
+        assert found.distance == 0.0
+        ring = shapely.geometry.Polygon(found.xy)
+        assert ring.length == pytest.approx(b.perimeter, rel=0.01)  # resampled: corners cut
+    with pytest.raises(ValueError, match="SOUTH,WEST,NORTH,EAST"):
+        osm.list_blocks(EXTRACT, (60.17, 24.94, 60.16, 24.95))
+
+
+def test_ga_drive_track_osm_lists_blocks(capsys):
+    from planners.cli.track import main
+
+    assert main(["osm", "helsinki.osm", "--list-blocks", ",".join(map(str, BOX))]) == 0
+    out = capsys.readouterr().out
+    assert out.count("--at 60.1") == 12 and out.endswith("12 blocks\n")
