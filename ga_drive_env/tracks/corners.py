@@ -12,11 +12,13 @@ before and after it, leaving every other point as it is:
    that circle's radius is below ``min_radius`` are tight, and a run of consecutive tight
    points is one corner. A chord of ``min_radius / 2`` sees a corner of 30 degrees or more
    at a single point; smaller kinks the fit rounds by itself (to ``ds / angle``).
-2. **Fillet.** The line into the corner is the chord over ``min_radius / 2`` before its
-   first tight point, the line out the chord after its last; the fillet of radius
-   ``min_radius`` tangent to both starts ``min_radius * tan(turn / 2)`` before their
-   intersection; its curvature ramps up to ``1 / min_radius`` and back (:func:`_fillet`).
-   The points between where the fillet leaves the polyline's straights are replaced by
+2. **Fillet.** The line into the corner is first the chord over ``min_radius`` before its
+   first tight point, the line out the chord after its last; the fillet tangent to both,
+   its curvature ramping up to ``1 / min_radius`` and back (:func:`_fillet`), starts its
+   tangent length T before their intersection. Then (:data:`REFINE_PASSES`) each line is
+   the chord over ``min_radius / 2`` of the polyline just before where the fillet leaves it
+   (after where it rejoins it) and the ends move to where the fillet is tangent to them, so
+   that it follows streets that bend into a corner. The points between are replaced by
    points on the lines and the fillet, at the polyline's median spacing. Two corners whose
    fillets would overlap (an intersection digitised as a few kinks) are one corner, from
    the first's line in to the second's line out.
@@ -45,8 +47,10 @@ RAMP_LENGTH = 4.0
 """Length of each of a fillet's curvature ramps (from 0 to ``1 / min_radius`` and back):
 the paper's knot spacing, which a CHS follows (a circular arc's jump in curvature makes a
 4 m CHS overshoot it by 20-30 %) [m]."""
+REFINE_PASSES = 4
+"""Passes that move a fillet's ends to where it is tangent to the polyline [-]."""
 LINE_CHORDS = 2.0
-"""The lines into and out of a corner are chords of this many detection chords [-]."""
+"""The first lines into and out of a corner are chords of this many detection chords [-]."""
 TABLE_STEP = 0.005
 """Step of the integration of a fillet's heading into points [m]."""
 MIN_TURN_DEG = 20.0
@@ -138,22 +142,31 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
         turn = math.atan2(cross, float(u_in @ u_out))
         if not MIN_TURN_DEG <= abs(math.degrees(turn)) <= MAX_TURN_DEG:
             return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
-        # the corner's vertex: where the line in meets the line out
-        gap = p_b - p_a
-        vertex = p_a + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
         fillet = _fillet(turn, min_radius)
         tangent = fillet[2]
-        s_from = s_rolled[a] - max(tangent - float((vertex - p_a) @ u_in), 0.0)
-        s_to = s_rolled[b] + max(tangent - float((p_b - vertex) @ u_out), 0.0)
+        s_from, s_to = s_rolled[a], s_rolled[b]
+        ends = np.array([p_a, p_b])
+        for _ in range(REFINE_PASSES):
+            # the vertex: where the line in (through the fillet's start) meets the line out;
+            # the fillet's ends then move to where it is tangent to them
+            gap = ends[1] - ends[0]
+            vertex = ends[0] + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
+            s_from += float((vertex - ends[0]) @ u_in) - tangent
+            s_to -= float((ends[1] - vertex) @ u_out) - tangent
+            s_from, s_to = min(s_from, s_rolled[a]), max(s_to, s_rolled[b])
+            ends = at(arc[first] + np.array([s_from, s_to]))
+            u_in = _unit(ends[0] - at(arc[first] + s_from - chord)[0])
+            u_out = _unit(at(arc[first] + s_to + chord)[0] - ends[1])
+            cross = u_in[0] * u_out[1] - u_in[1] * u_out[0]
+            turn = math.atan2(cross, float(u_in @ u_out))
+            if not MIN_TURN_DEG <= abs(math.degrees(turn)) <= MAX_TURN_DEG:
+                return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
+            fillet = _fillet(turn, min_radius)
+            tangent = fillet[2]
+        gap = ends[1] - ends[0]
+        vertex = ends[0] + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
         t_in, t_out = vertex - tangent * u_in, vertex + tangent * u_out
-        ends = at(arc[first] + np.array([s_from, s_to]))
-        # where the polyline bends before the corner, its point at s_from can lie past the
-        # fillet's start along the line in: step back so that the path goes forward
-        s_from -= max(float((ends[0] - t_in) @ u_in), -spacing) + spacing
-        s_to += max(float((t_out - ends[1]) @ u_out), -spacing) + spacing
-        ends = at(arc[first] + np.array([s_from, s_to]))
-        if min(float(_unit(t_in - ends[0]) @ u_in), float(_unit(ends[1] - t_out) @ u_out)) < \
-                math.cos(math.radians(MAX_JOIN_DEG)):
+        if _kinked(ends[0], t_in, u_in, spacing) or _kinked(t_out, ends[1], u_out, spacing):
             return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
         lines = (ends[0], t_in, t_out, ends[1], u_in, fillet)
         path = _fillet_path(*lines, spacing)
@@ -253,6 +266,12 @@ def _too_close(a: RoundedCorner, b: RoundedCorner, min_radius: float) -> ValueEr
         f"the corners at ({a.x:.2f}, {a.y:.2f}) and ({b.x:.2f}, {b.y:.2f}) are too close "
         f"together for fillets of min_radius = {min_radius:g} m; pass a smaller min_radius, "
         f"or min_radius=0 to fit the points as they are")
+
+
+def _kinked(a: np.ndarray, b: np.ndarray, u: np.ndarray, spacing: float) -> bool:
+    """Whether the line from a to b leaves direction u by more than MAX_JOIN_DEG."""
+    return math.dist(a, b) > 0.5 * spacing and float(_unit(b - a) @ u) < math.cos(
+        math.radians(MAX_JOIN_DEG))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

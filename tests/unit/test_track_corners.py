@@ -90,12 +90,12 @@ def test_the_report_lists_each_rounded_corner(circuit):
         assert math.dist(vertex, (c.x, c.y)) < 2.0  # the point moved most is the corner's
         assert c.radius == corners.DEFAULT_MIN_RADIUS
         assert c.original_radius < 3.5
-        assert 0.85 * c.radius < c.fitted_radius < 1.05 * c.radius  # measured 4.40-4.88 m
+        assert 0.85 * c.radius < c.fitted_radius < 1.05 * c.radius  # measured 4.45-4.85 m
         np.testing.assert_allclose(circuit.position(c.s), (c.x, c.y), atol=c.displacement + 0.1)
-    turns = sorted(c.turn_deg for c in rounded)  # the 3 m arc's lines are seen 0.5 deg off
-    np.testing.assert_allclose(turns, [-120, -90, 90, 90, 90, 90, 120], atol=1.0)
+    turns = sorted(c.turn_deg for c in rounded)
+    np.testing.assert_allclose(turns, [-120, -90, 90, 90, 90, 90, 120], atol=0.1)
     assert f"{len(rounded)} corners rounded to 5 m" in circuit.fit_report.summary()
-    assert circuit.smallest_radius()[0] > 4.3  # measured 4.40 m
+    assert circuit.smallest_radius()[0] > 4.3  # measured 4.45 m
 
 
 def test_a_road_without_tight_corners_is_fitted_as_before():
@@ -116,7 +116,7 @@ def test_noisy_points_are_smoothed_then_the_smoothed_curve_is_rounded(circuit):
     assert track.fit_report.method == "smoothed"
     assert len(track.fit_report.corners) == len(circuit.fit_report.corners)
     assert abs(track.length / CIRCUIT_LENGTH - 1.0) < 0.01
-    assert track.smallest_radius()[0] > 3.5  # measured 3.76 m
+    assert track.smallest_radius()[0] > 4.0  # measured 4.48 m
 
 
 def test_a_larger_min_radius_moves_the_corners_more(circuit):

@@ -14,9 +14,9 @@ from ga_drive_env.tracks.track import Track, load_track
 
 EXTRACT = osm.DATA_DIR / "helsinki.osm"
 BLOCKS = {  # a point in each block, its lap [m], the radius its corners are rounded to [m]
-    (60.1665, 24.9397): (477.8, 8.0),
-    (60.1665, 24.9457): (434.1, 8.0),
-    (60.1673, 24.9433): (511.0, 8.0),
+    (60.1665, 24.9397): (477.9, 8.0),
+    (60.1665, 24.9457): (434.3, 8.0),
+    (60.1673, 24.9433): (510.8, 8.0),
     (60.1681, 24.9397): (666.9, 6.8),
 }
 
@@ -118,7 +118,7 @@ def test_ga_drive_track_osm_fits_and_draws(tmp_path, capsys):
     png = tmp_path / "block.png"
     assert main(["osm", "helsinki.osm", "--at", "60.1665,24.9457", "--png", str(png)]) == 0
     out = capsys.readouterr().out
-    assert "lap 434.09 m" in out and "corners rounded to 8 m" in out
+    assert "lap 434.31 m" in out and "corners rounded to 8 m" in out
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main(["osm", "helsinki.osm", "--at", "60.1689,24.9469", "--png", str(png)]) == 2
     assert "in no block" in capsys.readouterr().err
@@ -132,7 +132,7 @@ def test_a_block_loads_through_gym_make():
     env = gym.make("GaDrive/UrbanLap-v0", track="osm:helsinki.osm@60.1665,24.9397",
                    scenario="lap")
     env.reset(seed=0)
-    assert env.unwrapped.track.length == pytest.approx(477.8, abs=0.1)
+    assert env.unwrapped.track.length == pytest.approx(477.9, abs=0.1)
     env.close()
 
 
