@@ -138,33 +138,24 @@ def round_corners(xy: np.ndarray, min_radius: float) -> Rounding:
         p_a, p_b = xy[order[a]], xy[order[b]]
         u_in = _unit(p_a - at(arc[order[a]] - LINE_CHORDS * chord)[0])
         u_out = _unit(at(arc[order[b]] + LINE_CHORDS * chord)[0] - p_b)
-        cross = u_in[0] * u_out[1] - u_in[1] * u_out[0]
-        turn = math.atan2(cross, float(u_in @ u_out))
-        if not MIN_TURN_DEG <= abs(math.degrees(turn)) <= MAX_TURN_DEG:
-            return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
-        fillet = _fillet(turn, min_radius)
-        tangent = fillet[2]
         s_from, s_to = s_rolled[a], s_rolled[b]
         ends = np.array([p_a, p_b])
-        for _ in range(REFINE_PASSES):
-            # the vertex: where the line in (through the fillet's start) meets the line out;
-            # the fillet's ends then move to where it is tangent to them
-            gap = ends[1] - ends[0]
-            vertex = ends[0] + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
+        for refine in range(REFINE_PASSES + 1):
+            turn, fillet = _turn_and_fillet(u_in, u_out, min_radius)
+            if fillet is None:
+                return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
+            tangent = fillet[2]
+            vertex = _vertex(ends, u_in, u_out)
+            if refine == REFINE_PASSES:
+                break
+            # the fillet's ends move to where it is tangent to the lines, and the lines
+            # become the polyline's chords just outside them
             s_from += float((vertex - ends[0]) @ u_in) - tangent
             s_to -= float((ends[1] - vertex) @ u_out) - tangent
             s_from, s_to = min(s_from, s_rolled[a]), max(s_to, s_rolled[b])
             ends = at(arc[first] + np.array([s_from, s_to]))
             u_in = _unit(ends[0] - at(arc[first] + s_from - chord)[0])
             u_out = _unit(at(arc[first] + s_to + chord)[0] - ends[1])
-            cross = u_in[0] * u_out[1] - u_in[1] * u_out[0]
-            turn = math.atan2(cross, float(u_in @ u_out))
-            if not MIN_TURN_DEG <= abs(math.degrees(turn)) <= MAX_TURN_DEG:
-                return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
-            fillet = _fillet(turn, min_radius)
-            tangent = fillet[2]
-        gap = ends[1] - ends[0]
-        vertex = ends[0] + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
         t_in, t_out = vertex - tangent * u_in, vertex + tangent * u_out
         if _kinked(ends[0], t_in, u_in, spacing) or _kinked(t_out, ends[1], u_out, spacing):
             return _Piece(a, turn, 0.0, 0.0, np.zeros((0, 2)), None, np.zeros((2, 2)))
@@ -266,6 +257,25 @@ def _too_close(a: RoundedCorner, b: RoundedCorner, min_radius: float) -> ValueEr
         f"the corners at ({a.x:.2f}, {a.y:.2f}) and ({b.x:.2f}, {b.y:.2f}) are too close "
         f"together for fillets of min_radius = {min_radius:g} m; pass a smaller min_radius, "
         f"or min_radius=0 to fit the points as they are")
+
+
+def _turn_and_fillet(u_in: np.ndarray, u_out: np.ndarray, radius: float
+                     ) -> tuple[float, tuple[np.ndarray, np.ndarray, float] | None]:
+    """Turn [rad] from direction u_in to u_out, and its fillet.
+
+    The fillet is None outside the turns :data:`MIN_TURN_DEG` to :data:`MAX_TURN_DEG`.
+    """
+    turn = math.atan2(u_in[0] * u_out[1] - u_in[1] * u_out[0], float(u_in @ u_out))
+    if not MIN_TURN_DEG <= abs(math.degrees(turn)) <= MAX_TURN_DEG:
+        return turn, None
+    return turn, _fillet(turn, radius)
+
+
+def _vertex(ends: np.ndarray, u_in: np.ndarray, u_out: np.ndarray) -> np.ndarray:
+    """Where the line through ends[0] along u_in meets the line through ends[1] along u_out."""
+    cross = u_in[0] * u_out[1] - u_in[1] * u_out[0]
+    gap = ends[1] - ends[0]
+    return ends[0] + (gap[0] * u_out[1] - gap[1] * u_out[0]) / cross * u_in
 
 
 def _kinked(a: np.ndarray, b: np.ndarray, u: np.ndarray, spacing: float) -> bool:
