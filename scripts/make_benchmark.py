@@ -35,7 +35,7 @@ from planners.evaluation.episode import (
     EpisodeSpec,
     EvalConfig,
     episode_label,
-    evaluate,
+    evaluate_for_documents,
     run_spec,
 )
 from planners.evaluation.metrics import SUITE_METRICS
@@ -43,7 +43,6 @@ from planners.evaluation.plots import write_failure_views
 from planners.evaluation.pool import BACKENDS
 from planners.evaluation.provenance import (
     produced_by,
-    record_options_error,
     record_run,
     run_entry,
 )
@@ -53,6 +52,7 @@ from planners.evaluation.report import (
     portable,
     read_metrics,
     replace_block,
+    study_record,
     write_document,
     write_metric_rows,
 )
@@ -148,23 +148,11 @@ def run_suites(args: argparse.Namespace, configs: Sequence[EvalConfig]
     walls: dict[str, float] = {}
     for config in configs:
         start = time.perf_counter()
-        try:
-            results = evaluate(config, backend=args.backend, ray_address=args.ray_address,
-                               threads=args.threads)
-        except (ConnectionError, ImportError, ValueError) as err:  # Ray: no cluster, no CPUs
-            print(f"make_benchmark: error: {err}", file=sys.stderr)
-            return 2
+        results = evaluate_for_documents(config, "make_benchmark", backend=args.backend,
+                                         ray_address=args.ray_address, threads=args.threads)
+        if isinstance(results, int):
+            return results
         walls[config.suite] = time.perf_counter() - start
-        if results.interrupted:
-            print(f"interrupted: {len(results)} of {len(config.episodes())} episodes of "
-                  f"{config.suite} finished; no documents written", file=sys.stderr)
-            return 130
-        if results.failures:
-            print(f"{len(results.failures)} episodes failed, no documents written:",
-                  file=sys.stderr)
-            for failure in results.failures:
-                print(f"  {failure}\n{failure.traceback}", file=sys.stderr)
-            return 1
         print(f"{config.suite}: {len(results)} episodes in {walls[config.suite]:.0f} s",
               file=sys.stderr)
         rows += metric_rows(results)
@@ -274,13 +262,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.figures and not args.rebuild:
         p.error("--figures only applies to --rebuild (a run draws its failures anyway)")
     data_dir = args.docs / "benchmark"
-    run_path = data_dir / "run.json"
-    error = record_options_error(args.rebuild, args.add, args.policy, run_path)
-    if error:
-        p.error(error)
+    try:
+        run_path, run, rows = study_record(data_dir, args.rebuild, args.add, args.policy)
+    except ValueError as err:
+        p.error(str(err))
     if args.rebuild:
-        run = json.loads(run_path.read_text())
-        rows = read_metrics(data_dir / "metrics.json")
         if args.figures:
             draw_failures(rows, list(dict.fromkeys(r["policy"] for r in rows)),
                           data_dir / "figures")

@@ -32,12 +32,11 @@ from pathlib import Path
 
 from ga_drive_env.scenarios import SCENARIO_NAMES
 from ga_drive_env.tracks.track import Track
-from planners.evaluation.episode import EvalConfig, evaluate
+from planners.evaluation.episode import EvalConfig, evaluate_for_documents
 from planners.evaluation.plots import write_figures
 from planners.evaluation.pool import BACKENDS
 from planners.evaluation.provenance import (
     produced_by,
-    record_options_error,
     record_run,
     run_entry,
 )
@@ -48,6 +47,7 @@ from planners.evaluation.report import (
     metric_rows,
     read_metrics,
     replace_block,
+    study_record,
     success_table,
     write_document,
     write_metric_rows,
@@ -149,14 +149,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.add and (args.scenario or args.v_ref):
         p.error("--scenario and --v-ref only apply to --add")
     data_dir = args.docs / "results"
-    run_path = data_dir / "run.json"
-    error = record_options_error(args.rebuild, args.add, args.policy, run_path)
-    if error:
-        p.error(error)
-    if args.rebuild:
-        run = json.loads(run_path.read_text())
-        metrics = read_metrics(data_dir / "metrics.json")
-    else:
+    try:
+        run_path, run, metrics = study_record(data_dir, args.rebuild, args.add, args.policy)
+    except ValueError as err:
+        p.error(str(err))
+    if not args.rebuild:
         try:
             config = sweep_config(args)
         except ValueError as err:
@@ -225,22 +222,10 @@ def run_and_plot(args: argparse.Namespace, config: EvalConfig | None = None
     could not run them (2); nothing is written then.
     """
     config = config or sweep_config(args)
-    try:
-        results = evaluate(config, backend=args.backend, ray_address=args.ray_address,
-                           threads=args.threads)
-    except (ConnectionError, ImportError, ValueError) as err:  # Ray: no cluster, no CPUs
-        print(f"make_results: error: {err}", file=sys.stderr)
-        return 2
-    if results.interrupted:
-        print(f"interrupted: {len(results)} of {len(config.episodes())} episodes finished; "
-              "no documents written", file=sys.stderr)
-        return 130
-    if results.failures:
-        print(f"{len(results.failures)} episodes failed, no documents written:",
-              file=sys.stderr)
-        for failure in results.failures:
-            print(f"  {failure}\n{failure.traceback}", file=sys.stderr)
-        return 1
+    results = evaluate_for_documents(config, "make_results", backend=args.backend,
+                                     ray_address=args.ray_address, threads=args.threads)
+    if isinstance(results, int):
+        return results
     data_dir = args.docs / "results"
     rows = metric_rows(results)
     if args.add:

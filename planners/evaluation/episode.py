@@ -11,6 +11,7 @@ Ray (same results: every episode is seeded and built from scratch in its worker)
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -523,3 +524,30 @@ def record_frames(spec: EpisodeSpec, frame_every: int = 2) -> tuple[EpisodeResul
     finally:
         env.close()
     return result, frames
+
+
+def evaluate_for_documents(config: Sweep, study: str, *, backend: str = "pool",
+                           ray_address: str | None = None,
+                           threads: int | None = None) -> JobResults | int:
+    """Run a study's sweep whose rows become documents: all of it, or an exit code.
+
+    The study (``study``, its name in messages) writes nothing unless every episode ran:
+    2 when Ray could not run them, 130 when interrupted, 1 when episodes failed (each
+    listed with its traceback on stderr).
+    """
+    try:
+        results = evaluate(config, backend=backend, ray_address=ray_address, threads=threads)
+    except (ConnectionError, ImportError, ValueError) as err:  # Ray: no cluster, no CPUs
+        print(f"{study}: error: {err}", file=sys.stderr)
+        return 2
+    if results.interrupted:
+        print(f"interrupted: {len(results)} of {len(config.episodes())} episodes finished; "
+              "no documents written", file=sys.stderr)
+        return 130
+    if results.failures:
+        print(f"{len(results.failures)} episodes failed, no documents written:",
+              file=sys.stderr)
+        for failure in results.failures:
+            print(f"  {failure}\n{failure.traceback}", file=sys.stderr)
+        return 1
+    return results

@@ -14,6 +14,7 @@ from pathlib import Path
 from ga_drive_env.scenarios import get_scenario
 from planners.evaluation.episode import EpisodeResult, EvalConfig
 from planners.evaluation.metrics import METRICS, Metric
+from planners.evaluation.provenance import record_options_error
 
 PORTABLE_NAME = re.compile(r"[A-Za-z0-9._-]+")
 """A run folder's or a written file's name: letters, digits, ``-``, ``_`` and ``.`` only, so
@@ -261,3 +262,22 @@ def write_document(path: Path, text: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
+
+
+def study_record(data_dir: Path, rebuild: bool, add: bool, policies
+                 ) -> tuple[Path, dict | None, list[dict] | None]:
+    """A study's run record ``data_dir/run.json``: its path, record and rows.
+
+    With ``rebuild`` the record and the rows (``metrics.json``) to write the documents from;
+    otherwise None and None (the run makes them).
+
+    Raises:
+        ValueError: the options do not fit (``provenance.record_options_error``).
+    """
+    run_path = data_dir / "run.json"
+    error = record_options_error(rebuild, add, policies, run_path)
+    if error:
+        raise ValueError(error)
+    if not rebuild:
+        return run_path, None, None
+    return run_path, json.loads(run_path.read_text()), read_metrics(data_dir / "metrics.json")
